@@ -90,9 +90,11 @@ CASES = [
     Case("param-replace", "`TABLE_II.replace(a=-0.1)`", lambda: P.replace(a=-0.1), ValueError,
          "parameter a=-0.1 is out of range"),
     Case("params-not-parameters", "`simulate(scene, params={'phi': 0.3})`",
-         lambda: v.simulate(scene(), params={"phi": 0.3}), ValueError, "params",
-         xfail="reported: simulate() raises AttributeError: 'dict' object has no attribute "
-               "'e_s' instead of a ValueError naming params"),
+         lambda: v.simulate(scene(), params={"phi": 0.3}), ValueError,
+         "params must be a vep_ode.Parameters (or None for Table II), not dict"),
+    Case("max-steps", "`simulate(scene, max_steps=0)`",
+         lambda: v.simulate(scene(), max_steps=0), ValueError,
+         "max_steps=0 is out of range: admissible integers >= 1"),
     # -- initial state outside the admissible region (Figure 5), raised by simulate ------------
     Case("e0-below-es", "`e0=0.3` (below e_s = 0.35)", lambda: run(e0=0.3), ValueError,
          "e0=0.3 is not above the shear-rigidity void ratio e_s=0.35"),

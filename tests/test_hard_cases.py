@@ -17,11 +17,12 @@ import pandas as pd
 import pytest
 
 import vep_ode as v
-from test_properties import check_complete, check_explained, reproducer, run
-from vep_ode import cli, plots
+from test_properties import RTOL, check_complete, check_explained, reproducer, run
+from vep_ode import cli, ida, plots
 from vep_ode.io import write_frame
 from vep_ode.params import TABLE_II as P
-from vep_ode.system import REGIMES
+from vep_ode.simulate import build_system
+from vep_ode.system import E_S_MARGIN, REGIMES
 
 
 def complete(scene, budget=60.0):
@@ -158,19 +159,37 @@ COMPACTION_RAMP = v.Scene(sigma0=50e3, e0=0.66, final_shear_rate=100.0, t_end=10
                           sigma=v.PiecewiseLinear([0.0, 1.0, 10.0], [50e3, 50e3, 2e9]))
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "KC-3, reported: a pressure ramp to 2 GPa drives e onto e_s; IDA fails with status -4 at "
-    "t = 9.736 s, e - e_s = 4.2e-7 (g0 ~ 1/(e - e_s)), instead of a clear out-of-domain stop "
-    "before e_s"))
+def test_compaction_ramp_to_2_gpa_is_resolved():
+    # KC-3, fixed: IDA used to fail with status -4 at e - e_s = 4.2e-7: its difference-quotient
+    # Jacobian stepped e below e_s (System.dq_jacobian only steps away from e_s). The run now
+    # completes, and the end state is converged: rtol 1e-6 and 1e-8 agree on e - e_s = 4.016e-7
+    # (1e-6 relative; 1e-10 gives the same digits)
+    r = complete(COMPACTION_RAMP)
+    f = r.frame
+    assert (f.e - P.e_s > E_S_MARGIN).all()
+    assert np.all(np.diff(f.e[f.t > 1.0]) <= 0)  # compaction all the way
+    assert f.sigma_c.iloc[-1] > 0.5 * f.sigma.iloc[-1]  # the gas carries most of 2 GPa near e_s
+    tight = v.simulate(COMPACTION_RAMP, rtol=1e-8).frame
+    gap, gap_tight = f.e.iloc[-1] - P.e_s, tight.e.iloc[-1] - P.e_s
+    assert gap == pytest.approx(gap_tight, rel=1e-4)
+
+
+#: ten times the pressure: e comes closer to e_s than rtol 1e-6 resolves
+COMPACTION_RAMP_20GPA = COMPACTION_RAMP.replace(
+    sigma=v.PiecewiseLinear([0.0, 1.0, 10.0], [50e3, 50e3, 2e10]))
+
+
 def test_compaction_onto_e_s_stops_with_a_clear_error():
-    out = run(COMPACTION_RAMP, budget=30.0)
-    if out.kind == "complete":
-        check_complete(COMPACTION_RAMP, out.result)
-        assert (out.result.frame.e > P.e_s).all()
-    else:
-        assert out.kind == "out_of_domain", out.describe()
-        check_explained(COMPACTION_RAMP, out.error)
-        assert "e_s" in out.error.reason
+    out = run(COMPACTION_RAMP_20GPA, budget=30.0)
+    assert out.kind == "out_of_domain", out.describe()
+    err = out.error
+    check_explained(COMPACTION_RAMP_20GPA, err)
+    assert "shear-rigidity limit" in err.reason and "e_s" in err.reason
+    assert "IDA status" in err.reason  # which integrator failure the limit explains
+    gap = err.state["u"] + P.e_c - P.e_s
+    assert 0 < gap < 100 * RTOL * abs(err.state["u"])
+    assert 1.0 < err.t < COMPACTION_RAMP_20GPA.t_end
+    assert (err.partial.frame.e > P.e_s).all()
 
 
 # -- failure reporting -----------------------------------------------------------------------------
@@ -209,15 +228,26 @@ def test_on_failure_return_gives_the_partial_result():
 
 
 def test_integrator_failure_is_reported_the_same_way():
-    # an IDA failure (not a model limit) carries the same information
-    out = run(COMPACTION_RAMP, budget=30.0)
-    if out.kind not in ("solver_error", "out_of_domain"):
-        pytest.skip(f"the compaction ramp no longer fails ({out.kind})")
-    err = out.error
-    assert err.regime in REGIMES and 0 < err.t <= COMPACTION_RAMP.t_end
-    assert err.status is not None and err.reason
+    # an integrator failure (not a model limit) carries the same information: IDA's own
+    # difference-quotient Jacobian stalls on KC-1 (below), and the step budget stops it
+    system, y0, mode = build_system(KC1, critical_band=RTOL)
+    with pytest.raises(v.SolverError) as info:
+        ida.integrate(system, y0, mode, 0.0, KC1.t_end, rtol=RTOL, jacobian="ida",
+                      max_steps=3000)
+    err = info.value
+    assert not err.out_of_domain and err.status == "step budget"
+    assert "max_steps=3000" in err.reason and "collapsed" in err.reason
+    assert err.regime in REGIMES and 0 < err.t <= KC1.t_end
     assert err.partial is not None and not err.partial.complete
-    assert err.partial.frame.t.iloc[-1] <= err.t
+    assert err.partial.t[-1] <= err.t
+
+
+def test_step_budget_through_simulate():
+    with pytest.raises(v.SolverError) as info:
+        v.simulate(KC1, max_steps=50)
+    err = info.value
+    assert err.status == "step budget" and isinstance(err.partial, v.Result)
+    assert not err.partial.complete and len(err.partial.frame) >= 1
 
 
 # -- writing results never leaves a half-written file -------------------------------------------
@@ -299,10 +329,12 @@ def test_no_temporary_file_survives_a_successful_cli_run(tmp_path, capsys):
     assert os.path.getsize(out) > 0
 
 
-# -- failure classes found by tests/test_properties.py (reported; fix pending) ------------------
+# -- failure classes found by tests/test_properties.py, now fixed (regression tests) ---------
 #: KC-1: constant pressure, plastic flow into the origin of the yield locus (the gas takes over
-#: the load): IDA's step collapses to ~1e-17 s in the visco-elasto-plastic regime at
-#: sigma_q ~ 1e-6 sigma0 (above origin_band), and the run never ends (or fails with status -4)
+#: the load). IDA's step used to collapse to ~1e-16 s at sigma_q ~ 1e-6 sigma0: its
+#: difference-quotient Jacobian perturbs sq = sigma_q - sigma by ~rtol sigma, which put sigma_q
+#: through the origin where D^e ~ sigma_q^n and the locus normal ~ sigma_q^(1/3) are singular.
+#: Fixed by System.dq_jacobian (increments that stay in the domain)
 KC1 = v.Scene(control="constant_pressure", sigma0=1000.0, e0=0.57, tau0=0.0, T0=0.0,
               final_shear_rate=1000.0, t_r=1.0, t_end=5.0)
 #: KC-1 from a paper-like start: a step to 6000 1/s at 50 kPa
@@ -312,30 +344,52 @@ KC1_STEP = v.Scene(sigma0=50e3, e0=0.66, shear_rate=v.PiecewiseConstant([0.0], [
 KC2 = v.Scene(control="constant_volume", sigma0=7235.165599176781, e0=0.7232775828963738,
               tau0=-1611.242965351123, T0=0.0, final_shear_rate=23919.322696694177,
               t_r=0.005563447201750732, t_end=0.02781723600875366)
-
-
-#: KC-4: completes with garbage: the bracket closes at the yield event (t = 3.2e-5 s) and never
-#: reopens while T grows to 6 m^2/s^2 (rho_p f1 T ~ 60 sigma0); at critical_state_below
-#: (t = 0.908 s) the open critical mode puts sigma_q = -170 kPa (tension) with e > e_c
+#: KC-4: with energy=True the bracket closed at the yield event (t = 2.4e-5 s) although the
+#: closed configuration's argument was positive, never reopened while T grew to 19 m^2/s^2, and
+#: the run ended on the critical line with sigma_q = -540 kPa; without energy it stopped at the
+#: dilute limit. Fixed: an open bracket is never restored with tension, and sigma_c_zero closes
+#: it only if the closed configuration is consistent
 KC4 = v.Scene(control="constant_pressure", sigma0=1000.0, e0=0.57, tau0=0.0, T0=0.0,
               final_shear_rate=10000.0, t_r=0.01, t_end=1.0)
 
 
-@pytest.mark.xfail(strict=True, reason="KC-4, reported: tension on the critical state line "
-                   "after a Macaulay bracket that closed at yield and never reopened")
-def test_kc4_no_tension_after_the_bracket_closes():
-    out = run(KC4, budget=10.0)
-    assert out.kind in ("complete", "out_of_domain"), out.describe()
-    if out.kind == "complete":
-        check_complete(KC4, out.result)
+def test_kc4_same_explained_stop_with_and_without_energy():
+    outs = [run(KC4, budget=10.0, energy=energy) for energy in (False, True)]
+    for out in outs:
+        assert out.kind == "out_of_domain", out.describe()
+        check_explained(KC4, out.error)
+        assert "dilute limit" in out.error.reason
+        assert (out.error.partial.frame.sigma_q >= 0).all()
+    # the quadratures change IDA's steps, so the stop moves by the integration error (rtol 1e-6)
+    assert outs[1].error.t == pytest.approx(outs[0].error.t, rel=2e-5)
 
 
-@pytest.mark.xfail(strict=True, reason="KC-1, reported: step collapse at the origin of the "
-                   "yield locus under constant pressure (visco-elasto-plastic, sigma_q -> 0)")
 @pytest.mark.parametrize("scene", [KC1, KC1_STEP], ids=["property-minimal", "step-to-6000"])
 def test_kc1_plastic_flow_into_the_origin_of_the_locus(scene):
-    out = run(scene, budget=5.0)
-    assert out.kind in ("complete", "out_of_domain"), out.describe()
+    r = complete(scene)
+    assert r.regime_sequence == ["visco-elastic", "visco-elasto-plastic", "collisional"]
+    ev = r.events.iloc[-1]
+    assert ev.cause == "origin"
+    f = r.frame
+    # the gas takes over at the void ratio the plastic flow reached (dense: e < e_c), no jump
+    before = f[f.t <= ev.t].iloc[-2]
+    assert ev.e < P.e_c and ev.e == pytest.approx(before.e, abs=1e-6)
+    after = f[f.t >= ev.t].iloc[1]  # (the gas dilates from there on, continuously)
+    assert before.e <= after.e <= before.e + 2 * abs(after.v_dot) * (1 + after.e) * (after.t - before.t)
+    fin = f.iloc[-1]
+    assert fin.regime == "collisional" and fin.e > P.e_c
+
+
+def test_kc1_mechanism_ida_internal_jacobian_stalls():
+    system, y0, mode = build_system(KC1, critical_band=RTOL)
+    with pytest.raises(v.SolverError) as info:
+        ida.integrate(system, y0, mode, 0.0, KC1.t_end, rtol=RTOL, jacobian="ida",
+                      max_steps=3000)
+    err = info.value
+    sig = err.state["sq"] + KC1.sigma0
+    assert err.regime == "visco-elasto-plastic" and 0 < sig < 1e-5 * KC1.sigma0
+    raw = ida.integrate(system, y0, mode, 0.0, KC1.t_end, rtol=RTOL, jacobian="dq")
+    assert raw.complete and raw.steps < 3000
 
 
 def test_kc2_completes_without_energy():

@@ -15,10 +15,10 @@ marked incomplete. Anything else -- an unexplained solver failure, a ValueError 
 admissible scene, a run that exceeds its wall-time budget -- fails the property and prints a
 reproducer (the scene fields with repr of floats).
 
-Failure classes found by these properties and reported to the lead are listed in
-``KNOWN_CLASSES``; while their fix is pending they are tolerated here (counted as hypothesis
-events) and pinned by strict xfails in ``tests/test_hard_cases.py``. Set
-``VEP_ODE_STRICT_PROPERTIES=1`` to fail on them too.
+Failure classes found by these properties and not yet fixed would be listed in
+``KNOWN_CLASSES`` (tolerated here as hypothesis events, pinned by strict xfails in
+``tests/test_hard_cases.py``; ``VEP_ODE_STRICT_PROPERTIES=1`` fails on them too). The four
+found so far (KC-1..KC-4) are fixed, and their reproducers are regression tests there.
 
 Profiles (tests/conftest.py): ``HYPOTHESIS_PROFILE=fast`` (default, 25 examples per property,
 CI) and ``HYPOTHESIS_PROFILE=slow`` (2000 examples per property):
@@ -150,36 +150,11 @@ class KnownClass:
     matches: object  #: (scene, outcome) -> bool
 
 
-def _tension_on_the_critical_line(scene, out) -> bool:
-    """A completed constant-pressure run whose critical regime carries tension (sigma_q < 0,
-    e > e_c): the Macaulay bracket closed at the yield event and never reopened although
-    rho_p f1 T grew far beyond sigma, and entering the critical regime then put the whole gas
-    pressure against the force chains (reported: KC-4)."""
-    if out.result is None:
-        return False
-    f = out.result.frame
-    return bool(((f.regime == "critical") & (f.sigma_q < 0)).any())
-
-
-def _near_origin(scene, out) -> bool:
-    """Constant pressure, visco-elasto-plastic, force chains almost gone (sigma_q < 1e-3 sigma0):
-    the yield locus has a vertical tangent at its origin and IDA's step collapses before the
-    "origin" event at origin_band sigma0 (reported: KC-1)."""
-    w = out.where
-    return (scene.control == "constant_pressure" and w.get("regime") == "visco-elasto-plastic"
-            and w.get("sigma_q", math.inf) < 1e-3 * scene.sigma0)
-
-
-KNOWN_CLASSES = (
-    KnownClass("KC-1 plastic flow into the origin of the yield locus stalls or fails",
-               "CP, visco-elasto-plastic, sigma_q -> 0 with the bracket open",
-               lambda sc, out, energy: out.kind in ("stalled", "solver_error")
-               and _near_origin(sc, out)),
-    KnownClass("KC-4 tension on the critical state line after a bracket that never reopened",
-               "CP, completes, critical rows with sigma_q < 0 (e > e_c)",
-               lambda sc, out, energy: out.kind == "complete"
-               and _tension_on_the_critical_line(sc, out)),
-)
+#: reported classes whose fix is pending (none open). Fixed and kept as regression tests in
+#: tests/test_hard_cases.py: KC-1 (step collapse at the origin of the yield locus), KC-2 (energy
+#: quadratures changed the outcome), KC-3 (IDA failure on the way to e_s), KC-4 (a bracket closed
+#: at yield that never reopened: tension on the critical line)
+KNOWN_CLASSES: tuple[KnownClass, ...] = ()
 
 
 def known_class(scene, out, energy=False):
@@ -219,7 +194,11 @@ def check_complete(scene: v.Scene, r, energy: bool = False) -> dict:
     assert (f.sigma_q >= -RTOL * s0).all(), "tension in the force chains (sigma_q < 0)"
     coll = f.regime == "collisional"
     assert (f.sigma_q[coll] == 0).all() and (f.tau_q[coll] == 0).all()
-    assert (f.e[coll] >= P.e_c - 1e-9).all()
+    # a gas denser than e_c exists only while it dilates (entered at the origin of the locus
+    # from the plastic regime; its contacts re-form as soon as it compacts: docs/model.md)
+    dense_gas = coll & (f.e < P.e_c - 1e-9)
+    vmax = max(1.0, float(f.v_dot.abs().max()))
+    assert (f.v_dot[dense_gas] <= 1e-6 * vmax).all(), "a gas denser than e_c compacts"
     assert (f.e[f.regime == "critical"] <= P.e_c + 1e-9).all(), "critical regime beyond e_c"
     out = dict(control=ctrl, f=fmax)
     if energy:

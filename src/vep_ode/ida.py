@@ -59,7 +59,8 @@ def segment_setup(system, rtol, atol, stops, t0, t_end):
 
 
 def integrate(system, y0, mode, t0: float, t_end: float, *, t_eval=None, stops=(), rtol=1e-6,
-              atol=None, max_step=0.0, max_events=10000, linsolver="dense") -> RawSolution:
+              atol=None, max_step=0.0, max_events=10000, linsolver="dense",
+              jacobian="dq", max_steps=200_000) -> RawSolution:
     """Integrate ``system`` from (t0, y0) in ``mode`` to ``t_end``.
 
     Output rows keep IDA's differential unknowns and put the algebraic ones back on the mode's
@@ -68,8 +69,17 @@ def integrate(system, y0, mode, t0: float, t_end: float, *, t_eval=None, stops=(
 
     ``atol`` is dimensionless (multiplied by the system's natural scale of each unknown) or an
     array in SI. ``t_eval``: output times (else every internal step and every event).
+    ``jacobian``: "dq" (the system's domain-safe difference quotient, ``System.dq_jacobian``)
+    or "ida" (IDA's internal difference quotient, which can step out of the residual's domain
+    near the origin of the yield locus; kept for comparison).
+    ``max_steps``: budget of internal steps for the whole run; a run that exhausts it (a step
+    size collapsed to round-off) stops with a ``SolverError`` instead of running forever.
     Raises ``SolverError`` (with the partial solution attached) when IDA fails.
     """
+    if not (isinstance(max_steps, int) and max_steps >= 1):
+        raise ValueError(f"max_steps={max_steps!r} is out of range: admissible integers >= 1")
+    if jacobian not in ("dq", "ida"):
+        raise ValueError(f"jacobian={jacobian!r} is not one of ('dq', 'ida')")
     wall0 = time.perf_counter()
     atol_vec, bounds = segment_setup(system, rtol, atol, stops, t0, t_end)
     sol = RawSolution()
@@ -97,6 +107,8 @@ def integrate(system, y0, mode, t0: float, t_end: float, *, t_eval=None, stops=(
                     max_num_steps=100000)
         if specs:
             opts.update(eventsfn=evfn, num_events=len(specs))
+        if jacobian == "dq":
+            opts.update(jacfn=system.dq_jacobian(mode))
         # No IDA inequality constraint on sqrt(T): scikit-sundae 1.2 allocates the constraint
         # vector without zeroing it (entries not given carry garbage constraints) and accepts no
         # "unconstrained" type; sqrt(T) = 0 is repelling in the model itself (docs/model.md).
@@ -111,6 +123,7 @@ def integrate(system, y0, mode, t0: float, t_end: float, *, t_eval=None, stops=(
         # where ||h y'|| is large): on long segments (t_end = 1e5 s) from a state at rest that
         # would be a 100 s first step, so the distance is capped at 10 s
         t_toward = min(t_stop, t + 10.0)
+        t_last = t
         while True:
             r = solver.step(t_toward, "onestep", t_stop)
             if r.status < 0:
@@ -118,10 +131,25 @@ def integrate(system, y0, mode, t0: float, t_end: float, *, t_eval=None, stops=(
                 sol.njev += r.njev
                 sol.complete = False
                 sol.wall_time = time.perf_counter() - wall0
+                why = system.explain_failure(r.t, r.y, rtol * np.abs(r.y) + atol_seg)
+                if why is not None:
+                    raise SolverError(float(r.t), mode.name, _state_dict(system, r.t, r.y),
+                                      "out of domain", f"{why} [IDA status {r.status}: "
+                                      f"{r.message}]", partial=sol)
                 raise SolverError(float(r.t), mode.name, _state_dict(system, r.t, r.y), r.status,
                                   r.message, partial=sol)
             sol.steps += 1
             tn = float(r.t)
+            if sol.steps >= max_steps and tn < t_stop and r.status != 2:
+                sol.nfev += r.nfev
+                sol.njev += r.njev
+                sol.complete = False
+                sol.wall_time = time.perf_counter() - wall0
+                h = tn - t_last
+                raise SolverError(tn, mode.name, _state_dict(system, tn, r.y), "step budget",
+                                  f"max_steps={max_steps} internal steps used up before "
+                                  f"t_end={t_end:g} s (last step {h:.3g} s): the step size "
+                                  "collapsed or the run needs a larger budget", partial=sol)
             if t_out is not None:
                 while k_out < len(t_out) and t_out[k_out] <= tn:
                     tk = t_out[k_out]
@@ -138,6 +166,7 @@ def integrate(system, y0, mode, t0: float, t_end: float, *, t_eval=None, stops=(
                 sol.add(tn, *system.restore(mode, tn, r.y, r.yp), mode)
             if r.status == 1 or tn >= t_stop:
                 break
+            t_last = tn
         sol.nfev += r.nfev
         sol.njev += r.njev
         t, y, yp_hint = tn, np.array(r.y), np.array(r.yp)

@@ -59,7 +59,8 @@ def build_system(scene: Scene, params: Parameters | None = None, critical_band: 
 def simulate(scene: Scene, method: str = "ida", rtol: float = 1e-6, atol=None, t_eval=None,
              params: Parameters | None = None, *, critical_band: float | None = None,
              origin_band: float = 1e-9, energy: bool = False,
-             max_step: float = 0.0, on_failure: str = "raise", dt: float | None = None) -> Result:
+             max_step: float = 0.0, on_failure: str = "raise", dt: float | None = None,
+             max_steps: int = 200_000) -> Result:
     """Integrate a scene.
 
     ``method="ida"``: the DAE with SUNDIALS IDA and root-found regime changes. ``rtol`` is the
@@ -72,6 +73,8 @@ def simulate(scene: Scene, method: str = "ida", rtol: float = 1e-6, atol=None, t
     (the yield locus has a vertical tangent at the origin, docs/model.md).
     ``energy=True`` integrates the terms of the energy balance (Eq. 6) as extra quadratures and
     adds the columns W, Gamma_q, Gamma_c, E_kf, E_el and energy_residual to the frame.
+    ``max_steps``: budget of IDA's internal steps for the whole run (a collapsed step size then
+    stops with a ``SolverError`` instead of running forever).
     ``on_failure="return"`` returns the part computed before a solver failure, with
     ``complete=False``, instead of raising ``SolverError``.
     """
@@ -85,6 +88,13 @@ def simulate(scene: Scene, method: str = "ida", rtol: float = 1e-6, atol=None, t
         raise ValueError(f"rtol={rtol!r} is out of range: admissible [1e-14, 0.1]")
     if critical_band is not None and not (critical_band > 0 and math.isfinite(critical_band)):
         raise ValueError(f"critical_band={critical_band!r} is out of range: admissible (0, inf)")
+    if params is not None and not isinstance(params, Parameters):
+        raise ValueError(f"params must be a vep_ode.Parameters (or None for Table II), not "
+                         f"{type(params).__name__}: build one with Parameters(**values) or "
+                         "TABLE_II.replace(...)")
+    if not (isinstance(max_steps, (int, np.integer)) and not isinstance(max_steps, bool)
+            and max_steps >= 1):
+        raise ValueError(f"max_steps={max_steps!r} is out of range: admissible integers >= 1")
     p = params or TABLE_II
     te = None if t_eval is None else check_t_eval(t_eval, scene.t_end)
     # by default the band is the integration tolerance: closer than that to the critical state
@@ -115,7 +125,7 @@ def simulate(scene: Scene, method: str = "ida", rtol: float = 1e-6, atol=None, t
         tol = max(rtol, 1e-12)
         effects, auto = choose_effects(scene, scene.initial_state(p), p, tol)
     res = _run_ida(scene, p, effects, te, rtol, atol, max_step, band, origin_band,
-                   energy, on_failure)
+                   energy, on_failure, int(max_steps))
     if auto is not None:
         ok, measure = check_choice(effects, res.frame, scene, p, auto["tolerance"])
         auto.update(chosen=tuple(effects.names), check=measure, rerun=not ok)
@@ -123,7 +133,7 @@ def simulate(scene: Scene, method: str = "ida", rtol: float = 1e-6, atol=None, t
             auto["reason"] += (f"; the check on the solution gave {measure:.2e} >= tolerance, "
                                "rerun with all effects")
             res = _run_ida(scene, p, Effects(), te, rtol, atol, max_step, band,
-                           origin_band, energy, on_failure)
+                           origin_band, energy, on_failure, int(max_steps))
             auto["chosen"] = tuple(Effects().names)
         res.stats["auto"] = auto
         res.frame.attrs["auto"] = dict(auto)
@@ -131,13 +141,13 @@ def simulate(scene: Scene, method: str = "ida", rtol: float = 1e-6, atol=None, t
 
 
 def _run_ida(scene, p, effects, te, rtol, atol, max_step, critical_band, origin_band, energy,
-             on_failure):
+             on_failure, max_steps):
     system, y0, mode = build_system(scene, p, critical_band, effects=effects,
                                     origin_band=origin_band, energy=energy)
     stops = list(scene.kinks)
     try:
         raw = ida.integrate(system, y0, mode, 0.0, scene.t_end, t_eval=te, stops=stops,
-                            rtol=rtol, atol=atol, max_step=max_step)
+                            rtol=rtol, atol=atol, max_step=max_step, max_steps=max_steps)
     except SolverError as err:
         partial = build_result(system, err.partial, scene, p, "ida", complete=False,
                                message=str(err)) if err.partial is not None else None

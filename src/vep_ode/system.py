@@ -48,6 +48,8 @@ __all__ = ["System", "Mode", "REGIMES", "VE", "VEP", "CR", "COLL"]
 VE, VEP, CR, COLL = 0, 1, 2, 3
 #: f4 below which a constant-pressure gas is outside the model's domain (see "dilute_limit")
 DILUTE_F4 = 1e-3
+#: e - e_s below which a constant-pressure run stops (see "shear_rigidity_limit")
+E_S_MARGIN = 1e-9
 REGIMES = ("visco-elastic", "visco-elasto-plastic", "critical", "collisional")
 
 
@@ -332,6 +334,43 @@ class System:
 
         return res_fn
 
+    def dq_jacobian(self, mode: Mode):
+        """dF/dy + cj dF/dy' of the mode's residual by forward differences with increments that
+        stay inside the residual's domain, as a scikit-sundae ``jacfn``.
+
+        IDA's own difference quotient perturbs unknown j by sqrt(eps) max(|y_j|, 1/ewt_j); under
+        constant pressure ``sq`` = sigma_q - sigma is of the size of sigma while sigma_q itself
+        falls to the origin of the yield locus, where the stiffness and the locus normal are
+        singular (sigma_q^n, sigma_q^(1/3)). There the tolerance-sized increment put sigma_q
+        through zero, the Jacobian came out as garbage and the step size collapsed to round-off
+        (KC-1, docs/model.md). Here every increment is positive (away from sigma_q = 0, e = e_s
+        and sqrt(T) = 0) and the one on ``sq`` is at most 1e-6 of sigma_q."""
+        res = self.residual(mode)
+        n = self.n
+        base = 1.4901161193847656e-08 * self.scales  # sqrt(eps) times each natural scale
+        i_sq = self.idx.get("sq") if self.qs else None
+        sigp = self.sigma_prog if self.cp else None
+        r1 = np.empty(n)
+
+        def jacfn(t, y, yp, rr, cj, JJ):
+            y2 = np.array(y, dtype=float)
+            yp2 = np.array(yp, dtype=float)
+            for j in range(n):
+                yj, ypj = y2[j], yp2[j]
+                inc = max(1.4901161193847656e-08 * abs(yj), base[j])
+                if j == i_sq:
+                    sig = yj + (sigp.value(t) if sigp is not None else 0.0)
+                    if sig > 0.0:
+                        # relative to sigma_q, but above the round-off of sq itself
+                        inc = min(inc, max(1e-6 * sig, 1e-13 * abs(yj)))
+                y2[j] = yj + inc
+                yp2[j] = ypj + cj * inc
+                res(t, y2, yp2, r1)
+                JJ[:, j] = (r1 - rr) / inc
+                y2[j], yp2[j] = yj, ypj
+
+        return jacfn
+
     def energy_rates(self, mode: Mode, t, y, yp):
         """Rates of the terms of the energy balance Eq. 6, each from its own definition:
         W_dot = sigma . eps_dot (Eq. 7), plastic dissipation sigma_q . (eps_dot - C^e sigma_q_dot)
@@ -381,9 +420,11 @@ class System:
                 if self.cp:
                     ev += [EventSpec("force_chains_vanish", -1)]
             elif reg == COLL and self.cp:
-                ev += [EventSpec("force_chains_form", -1)]
+                ev += [EventSpec("force_chains_form", -1), EventSpec("dense_gas_compacts", +1)]
         if self.cp and self.coll and reg == COLL:
             ev.append(EventSpec("dilute_limit", -1))
+        if self.cp:
+            ev.append(EventSpec("shear_rigidity_limit", -1))
         if self.cp and self.coll and self.qs and reg != COLL:
             ev.append(EventSpec("sigma_c_zero", -1) if mode.open else
                       EventSpec("sigma_c_positive", +1))
@@ -413,6 +454,10 @@ class System:
                 out.append(sig / scale - self.origin_band)
             elif nm == "force_chains_form":
                 out.append(e - p.e_c)
+            elif nm == "dense_gas_compacts":  # a gas denser than e_c stops dilating
+                out.append(v if e < p.e_c else -1.0)
+            elif nm == "shear_rigidity_limit":  # e -> e_s, where g0 and Table I diverge
+                out.append(e - p.e_s - E_S_MARGIN)
             elif nm == "dilute_limit":  # f4 (normal collisional viscosity) -> 0
                 out.append(self.coeffs(e).f4 - DILUTE_F4)
             elif nm in ("sigma_c_zero", "sigma_c_positive"):
@@ -420,6 +465,25 @@ class System:
             else:  # pragma: no cover
                 raise KeyError(nm)
         return out
+
+    def explain_failure(self, t, y, resolution) -> str | None:
+        """Why an integrator failure at (t, y) is a limit of the model, or None.
+
+        ``resolution``: the integrator's absolute error tolerance of each unknown at y. Within
+        100 of them of e_s (the shear-rigidity singularity of g0 and Table I) the corrector's
+        iterates step beyond e_s, where the residual is undefined."""
+        if not self.cp:
+            return None
+        e = self.void_ratio(y)
+        gap = e - self.p.e_s
+        res_e = float(resolution[self.idx["u"]])
+        if gap < 100.0 * res_e:
+            return (f"shear-rigidity limit: e = {e:.10g} is {gap:.3g} above e_s = {self.p.e_s:g}, "
+                    f"less than 100 times the integration tolerance of e ({res_e:.3g}). g0 and the "
+                    "Table I coefficients diverge at e_s, so the loading compacts the material "
+                    "beyond the range this tolerance resolves (a tighter rtol gets closer; "
+                    "docs/model.md)")
+        return None
 
     def events_function(self, mode: Mode):
         specs = self.events(mode)
@@ -531,6 +595,14 @@ class System:
             e = self.void_ratio(y)
             cf = self.coeffs(e)
             s = y[ix["s"]]
+            if s > 0.0 and rho * cf.f1 * s + rho * d * cf.f4 * v < 0.0:
+                # the open bracket carries no tension (a state restored with the previous
+                # mode's v_dot at a yield event, or at sigma_c_zero when the bracket stays
+                # open, KC-4). The open configuration relaxes (time constant rho d f4 sqrt(T) /
+                # D11, tiny) to sigma_c = sqrt(T) X(v_closed), where v_dot is the closed
+                # configuration's: start there if that argument is positive, else at X = 0
+                _yc, vc = self.solve_algebraic(Mode(reg, False, mode.sign), t, y)
+                v = vc if cf.f1 * s + d * cf.f4 * vc > 0.0 else -cf.f1 * s / (d * cf.f4)
             y[ix["sq"]] = -s * (rho * cf.f1 * s + rho * d * cf.f4 * v)
         elif self.qs and reg == CR:
             s = y[ix["s"]]
@@ -557,9 +629,24 @@ class System:
         if self.qs and mode.regime == CR and not self.cp:
             # constant volume: sigma_q onto the critical state line of the fixed e
             y[self.idx["sq"]] = p.K * _f0(self.e_fixed, p)
+        if self.qs and mode.regime == VE:
+            # the elastic stiffness vanishes at the origin of the locus (D^e ~ sigma_q^n): force
+            # chains re-formed from a gas start from the origin band, not from sigma_q = 0
+            i_sq, i_tq = self.idx["sq"], self.idx["tq"]
+            sref = self.sigma_prog.value(t) if self.cp else 0.0
+            floor = self.origin_band * self.sigma_scale
+            if sref + y[i_sq] < floor and y[i_tq] == 0.0:
+                y[i_sq] = floor - sref
         if self.qs and self.cp and mode.regime == COLL:
-            # force chains vanish at e_c: the band puts e at most band*sigma0/K_cr below it
-            y[self.idx["u"]] = max(y[self.idx["u"]], 0.0)
+            # force chains vanish on the critical state line at sigma_q = origin_band sigma0,
+            # which puts e a distance origin_band sigma0 (1 + e_c)^2 / (K a) below e_c: snap it
+            # onto e_c (else a gas that compacts at once would never cross e_c). A gas entered
+            # at the origin of the yield locus from the plastic regime can be far denser than
+            # e_c (KC-1): its e is kept, never moved (docs/model.md, "Events and transitions")
+            iu = self.idx["u"]
+            snap = 10.0 * self.origin_band * self.sigma_scale * (1 + p.e_c) ** 2 / (p.K * p.a)
+            if -snap <= y[iu] < 0.0:
+                y[iu] = 0.0
         return self.solve_algebraic(mode, t, y)[0]
 
     def initial_mode(self, t, y, regime_hint: str) -> Mode:
@@ -627,8 +714,19 @@ class System:
             new = Mode(CR if e < p.e_c else COLL, mode.open, mode.sign)
         elif cause in ("origin", "force_chains_vanish"):
             new = Mode(COLL, True, mode.sign)
+        elif cause == "dense_gas_compacts":
+            # a gas entered at the origin of the locus denser than e_c (KC-1) that starts to
+            # compact loads its contacts elastically, from the origin band
+            new = Mode(VE, True, 1.0 if gd >= 0 else -1.0)
         elif cause == "force_chains_form":
-            new = Mode(CR, True, 1.0 if gd >= 0 else -1.0)
+            # contacts re-form at e_c: onto the critical state line if the shear loads them
+            # plastically, else elastically (a gas compacting at zero shear rate relaxes onto
+            # the static lower boundary of Figure 4 through the visco-elastic regime)
+            cand = Mode(CR, True, 1.0 if gd >= 0 else -1.0)
+            ys, v = self.solve_algebraic(cand, t, self.project(cand, t, y))
+            sc_, tc_ = self.stresses(t, ys)
+            lam = self.plastic_multiplier(cand, sc_, tc_, self.void_ratio(ys), v, gd)
+            new = cand if lam > 0 else Mode(VE, True, cand.sign)
         elif cause == "dilute_limit":
             raise OutOfDomain(
                 f"dilute limit at e = {e:.6g}: the normal collisional viscosity f4 = kappa* - "
@@ -636,8 +734,27 @@ class System:
                 "II), so the constant-pressure constraint no longer fixes v_dot. Under constant "
                 "pressure, steady states exist only up to the rate given by "
                 "vep_ode.steady_state's error message; this loading goes beyond it")
+        elif cause == "shear_rigidity_limit":
+            raise OutOfDomain(
+                f"shear-rigidity limit at e = {e:.8g}: e - e_s = {e - p.e_s:.3g} with e_s = "
+                f"{p.e_s:g} (sigma_q = {sig:.6g} Pa). The radial distribution function g0 and "
+                "the Table I coefficients diverge at e_s; closer than e - e_s = "
+                f"{E_S_MARGIN:g} the solution is no longer resolved (docs/model.md), so the "
+                "run stops here. The loading compacts the material beyond the model's range")
         elif cause == "sigma_c_zero":
-            return self.settle(Mode(mode.regime, False, mode.sign), t, y, check_bracket=False)
+            # the bracket closes unless the closed configuration (sigma_q_dot = sigma_dot) would
+            # itself make its argument positive: then sigma_c = 0 is the open configuration's
+            # attractor and the bracket stays open (KC-4: closing it anyway left a positive
+            # argument behind that sigma_c_positive, a sign change, could never detect)
+            closed = Mode(mode.regime, False, mode.sign)
+            yc, vc = self.solve_algebraic(closed, t, y)
+            ec = self.void_ratio(yc)
+            sc_ = yc[self.idx["s"]]
+            # (sigma_c that the open configuration would settle to, against the same threshold
+            # as _bracket_opens: at T ~ 0 both configurations are sigma_c ~ 0 and closing wins)
+            if sc_ * self.bracket(ec, sc_, vc, self.coeffs(ec)) > 1e-12 * self.sigma_scale:
+                return self.settle(Mode(mode.regime, True, mode.sign), t, y, check_bracket=False)
+            return self.settle(closed, t, y, check_bracket=False)
         elif cause == "sigma_c_positive":
             return self.settle(Mode(mode.regime, True, mode.sign), t, y, check_bracket=False)
         else:
