@@ -402,3 +402,36 @@ def test_kc2_energy_quadratures_do_not_change_the_outcome():
     # error-control; they now use the mode's own stress rates
     out = run(KC2, budget=10.0, energy=True)
     assert out.kind == "complete", out.describe()
+
+
+# -- the regime maps' solver problems (docs/sweeps.md), fixed -------------------------------------
+#: stalled at t = 0.5987 s in the visco-elasto-plastic regime with sigma_q ~ 0.01 Pa (KC-1)
+MAP_STALL = v.Scene(control="constant_pressure", sigma0=1e4, e0=0.66, final_shear_rate=3000.0,
+                    t_end=1.0)
+#: with origin_band=1e-5 the force chains vanished and re-formed at one instant, and the run
+#: ended visco-elastic with sigma_q = -37.5 kPa
+MAP_BAND = v.Scene(control="constant_pressure", sigma0=1e5, e0=0.66, final_shear_rate=5038.48,
+                   t_end=300.0)
+
+
+def test_map_stall_completes():
+    r = complete(MAP_STALL, budget=10.0)
+    assert r.regime_sequence == ["visco-elastic", "visco-elasto-plastic", "collisional"]
+
+
+def test_wide_origin_band_reaches_the_collisional_steady_state_without_tension():
+    s = v.steady_state(1e5, 5038.48)
+    for band in (1e-9, 1e-5):
+        r = v.simulate(MAP_BAND, origin_band=band)
+        check_complete(MAP_BAND, r)
+        f = r.frame
+        assert (f.sigma_q >= 0).all()
+        fin = f.iloc[-1]
+        assert fin.regime == s.regime == "collisional"
+        assert fin.e == pytest.approx(s.e, rel=1e-9) and fin["T"] == pytest.approx(s.T, rel=1e-9)
+    # with the wide band the chains re-form at e_c at the instant they vanish (the gas
+    # compacts there for a moment): elastically from the origin band, never in tension
+    ev = r.events
+    formed = ev[ev.cause == "force_chains_form"]
+    assert len(formed) == 1 and formed.to_regime.iloc[0] == "visco-elastic"
+    assert formed.sigma_q.iloc[0] == pytest.approx(1e-5 * 1e5)

@@ -604,6 +604,13 @@ class System:
                 _yc, vc = self.solve_algebraic(Mode(reg, False, mode.sign), t, y)
                 v = vc if cf.f1 * s + d * cf.f4 * vc > 0.0 else -cf.f1 * s / (d * cf.f4)
             y[ix["sq"]] = -s * (rho * cf.f1 * s + rho * d * cf.f4 * v)
+            floor = self.origin_band * self.sigma_scale
+            if s > 0.0 and sref + y[ix["sq"]] < floor:
+                # no force chain in tension: sigma_q below the origin band (contacts re-formed
+                # from a gas whose v_dot, restored from the collisional mode, carries all of
+                # sigma) starts at the band, and the balance gives v_dot there
+                y[ix["sq"]] = floor - sref
+                v = ((sref - floor) / s - rho * cf.f1 * s) / (rho * d * cf.f4)
         elif self.qs and reg == CR:
             s = y[ix["s"]]
             for _ in range(4):  # Newton on e: K f0(e) + sigma_c(e, T, v) = sigma
@@ -725,7 +732,10 @@ class System:
             cand = Mode(CR, True, 1.0 if gd >= 0 else -1.0)
             ys, v = self.solve_algebraic(cand, t, self.project(cand, t, y))
             sc_, tc_ = self.stresses(t, ys)
-            lam = self.plastic_multiplier(cand, sc_, tc_, self.void_ratio(ys), v, gd)
+            # at the origin of the locus (sigma_q on the line within the origin band) the elastic
+            # compliance is unbounded: any loading is taken up elastically first
+            lam = (self.plastic_multiplier(cand, sc_, tc_, self.void_ratio(ys), v, gd)
+                   if sc_ > self.origin_band * self.sigma_scale else -1.0)
             new = cand if lam > 0 else Mode(VE, True, cand.sign)
         elif cause == "dilute_limit":
             raise OutOfDomain(
