@@ -12,9 +12,14 @@ ICP_st_1, 2000 1/s     2 s     8e-5, 4e-5, 2e-5         4.4e-4 ... 1.1e-4  1.02,
 ICP_st_1, 6000 1/s     0.75 s  1.2e-5, 6e-6             8.7e-3, 4.4e-3    1.00
 ICV_st_2, 2000 1/s     1 s     8e-5, 4e-5, 2e-5         2.5e-2 ... 6.4e-3  1.00, 1.00
 ICP_ss_7 -> -2000 1/s  0.9 s   2e-5, 1e-5               5.2e-2, 2.6e-2    1.00
+  same, critical band 1  0.9 s   2e-5, 1e-5               1.8e-2, 8.8e-3    1.01
 =====================  ======  =======================  ================  ============
 
 Each t_end keeps every regime change of the 10 s scene. The 10 s scenes are the slow tests.
+Both paths run with the same critical band: IDA's default at the reference rtol (1e-9), or for
+the event logs of the unloading scene the band of ``crosscheck.EVENT_BANDS`` (1 sigma0), at
+which the re-entry into the critical regime, ill-conditioned at the default band, is absorbed
+into the yield (test_unloading_reentry_into_the_critical_regime and the tests after it).
 """
 
 import math
@@ -32,25 +37,27 @@ from vep_ode.result import UNITS
 
 P = v.TABLE_II
 
-#: (t_end [s], dts [s], IDA reference rtol). The unloading reference is at rtol 1e-9 because
-#: IDA fails at 1e-10 there (test_ida_reference_at_rtol_1e10_on_the_unloading_scene).
+#: (t_end [s], dts [s], IDA reference rtol)
 FAST = {
     "ICP_st_1-2000": (2.0, (8e-5, 4e-5, 2e-5), 1e-10),
     "ICP_st_1-6000": (0.75, (1.2e-5, 6e-6), 1e-10),
     "ICV_st_2": (1.0, (8e-5, 4e-5, 2e-5), 1e-10),
-    "ICP_ss_7-unloading": (0.9, (2e-5, 1e-5), 1e-9),
+    "ICP_ss_7-unloading": (0.9, (2e-5, 1e-5), 1e-10),
 }
 SLOW = {
     "ICP_st_1-2000": (10.0, (8e-5, 4e-5, 2e-5), 1e-10),
     "ICP_st_1-6000": (10.0, (1.2e-5, 6e-6, 3e-6), 1e-10),
     "ICV_st_2": (10.0, (8e-5, 4e-5, 2e-5), 1e-10),
-    "ICP_ss_7-unloading": (10.0, (2e-5, 1e-5, 5e-6), 1e-9),
+    "ICP_ss_7-unloading": (10.0, (2e-5, 1e-5, 5e-6), 1e-10),
 }
+UNLOADING = "ICP_ss_7-unloading"
 
 #: error constants C [1/s] in err <= C dt, from the coarsest fast run plus 20 %: what a first
 #: order scheme with the measured errors guarantees at the finest dt
 ERROR_CONSTANT = {"ICP_st_1-2000": 6.6, "ICP_st_1-6000": 880.0, "ICV_st_2": 390.0,
                   "ICP_ss_7-unloading": 3200.0}
+#: the same for the unloading scene at its event band (1.77e-2 at dt = 2e-5 s, plus 20 %)
+ERROR_CONSTANT_EVENT_BAND = 1060.0
 
 #: regime sequences of the scenes (the IDA runs of the issue; Section 3 and Figure 4)
 SEQUENCES = {
@@ -59,22 +66,26 @@ SEQUENCES = {
     "ICV_st_2": [REGIMES[0], REGIMES[1]],
     "ICP_ss_7-unloading": [REGIMES[2], REGIMES[0], REGIMES[1], REGIMES[2]],
 }
+#: at the event band of crosscheck.EVENT_BANDS the unloading scene yields onto the critical state
+#: line: its 10 ms plastic phase, within 1.2e-3 sigma0 of the line, counts as critical
+EVENT_SEQUENCES = {**SEQUENCES, UNLOADING: [REGIMES[2], REGIMES[0], REGIMES[2]]}
 
 _CACHE = {}
 
 
-def study(name, sets=FAST):
-    """The convergence study of a scene (computed once per session)."""
-    key = (name, sets is SLOW)
+def study(name, sets=FAST, band=None):
+    """The convergence study of a scene (computed once per session), both paths at the critical
+    band ``band`` (None: IDA's default at the reference rtol)."""
+    key = (name, sets is SLOW, band)
     if key not in _CACHE:
         t_end, dts, rtol = sets[name]
         _CACHE[key] = cc.convergence_study(cc.SCENES[name].replace(t_end=t_end), dts,
-                                           rtol_ref=rtol)
+                                           rtol_ref=rtol, critical_band=band)
     return _CACHE[key]
 
 
-def table(name, sets=FAST):
-    return study(name, sets).table
+def table(name, sets=FAST, band=None):
+    return study(name, sets, band).table
 
 
 def short_scene(**kw):
@@ -188,21 +199,72 @@ def test_finest_dt_agrees_within_the_first_order_bound(name):
 
 @pytest.mark.parametrize("name", list(FAST))
 def test_same_regime_sequence_and_event_times_within_a_few_dt(name):
-    st = study(name)
+    """Both paths at the same critical band: IDA's default (1e-9), or for the unloading scene
+    the band of crosscheck.EVENT_BANDS (1 sigma0, docs/model.md "The unloading scene"). Every
+    regime change is within 3 dt at the finest dt, with the same cause."""
+    band = cc.EVENT_BANDS.get(name)
+    st = study(name, band=band)
     tab = st.table
+    assert tab.attrs["critical_band"] == (1e-9 if band is None else band)
     assert tab["same_sequence"].all(), tab
     dt = tab["dt"].iloc[-1]
     events = st.results[-1].events
     ref = st.reference.events
-    assert [events.from_regime.iloc[0], *cc.regime_changes(events).to_regime] == SEQUENCES[name]
+    assert [events.from_regime.iloc[0], *cc.regime_changes(events).to_regime] == \
+        EVENT_SEQUENCES[name]
     cmp = cc.compare_events(events, ref)
     assert cmp["same_sequence"]
     offsets = cmp["offsets"] / dt
-    # the unloading scene's re-entry into the critical regime is ill-conditioned (see
-    # test_unloading_reentry_into_the_critical_regime); every other change is within 3 dt
-    n = len(offsets) - 1 if name == "ICP_ss_7-unloading" else len(offsets)
-    assert np.all(np.abs(offsets[:n]) <= 3.0), offsets
-    assert cmp["causes"][:n] == cmp["reference_causes"][:n]
+    # measured: 2.3 dt (ICP_st_1, 2000 1/s), 1.0 (6000 1/s), 0.44 (ICV_st_2), 0.72 (unloading)
+    assert len(offsets) == len(EVENT_SEQUENCES[name]) - 1
+    assert np.all(np.abs(offsets) <= 3.0), offsets
+    assert tab["max_event_offset_dt"].iloc[-1] <= 3.0, tab
+    assert cmp["causes"] == cmp["reference_causes"]
+
+
+def test_unloading_at_the_default_band_same_sequence_and_first_changes_within_a_few_dt():
+    """At the default band (1e-9) the unloading scene has four regimes in both paths, and the
+    unloading and the yield are within 3 dt. The re-entry into the critical regime is thousands
+    of dt late: test_unloading_reentry_into_the_critical_regime."""
+    st = study(UNLOADING)
+    tab = st.table
+    assert tab["same_sequence"].all(), tab
+    dt = tab["dt"].iloc[-1]
+    events = st.results[-1].events
+    assert [events.from_regime.iloc[0], *cc.regime_changes(events).to_regime] == \
+        SEQUENCES[UNLOADING]
+    cmp = cc.compare_events(events, st.reference.events)
+    offsets = cmp["offsets"] / dt
+    assert np.all(np.abs(offsets[:2]) <= 3.0), offsets  # measured -0.72, -0.46
+    assert offsets[2] > 1000.0, offsets  # measured 6631
+    assert cmp["causes"] == cmp["reference_causes"]
+
+
+def test_unloading_at_the_event_band_converges_at_first_order_within_its_bound():
+    """At the event band both paths solve the same problem. The explicit solution converges at
+    first order to IDA's, within the bound of its error constant, and IDA's solution at that
+    band is the default band's to far below the explicit error: the band only relabels the
+    10 ms plastic phase, which stays within 1.2e-3 sigma0 of the critical state line."""
+    band = cc.EVENT_BANDS[UNLOADING]
+    tab = table(UNLOADING, band=band)
+    orders = tab["order"].to_numpy()[1:]
+    assert np.all((orders > 0.9) & (orders < 1.1)), tab  # measured 1.01
+    for q in ("err_e", "err_T", "err_tau"):
+        x = tab[q].to_numpy()
+        assert np.all(x[1:] < 0.6 * x[:-1]), (q, x)
+    dt, err = tab["dt"].iloc[-1], tab["err"].iloc[-1]
+    assert err <= ERROR_CONSTANT_EVENT_BAND * dt, tab
+    assert err <= 1.1 * tab["err"].iloc[0] * dt / tab["dt"].iloc[0], tab
+    # IDA at the event band against IDA at the default band, on the same grid (measured: 1.1e-4
+    # in e, 3e-8 absolute; the rest below 1e-8)
+    ida_band, ida_default = study(UNLOADING, band=band).reference, study(UNLOADING).reference
+    shift = cc.scaled_errors(ida_band, ida_default, cc.SCENES[UNLOADING])
+    assert max(shift.values()) <= 1e-3, shift
+    assert max(shift.values()) <= 0.1 * err, (shift, err)
+    f = ida_default.frame
+    plastic = f[f.regime == "visco-elasto-plastic"]
+    assert len(plastic) >= 5
+    assert (np.abs(P.K * plastic.G1) <= 2e-3 * 50e3).all()  # measured max 1.2e-3 sigma0
 
 
 def test_unloading_reentry_into_the_critical_regime():
@@ -230,6 +292,53 @@ def test_unloading_reentry_into_the_critical_regime():
     assert all(x > 0 for x in late)  # G1 at yield is too low: the re-entry is late
     assert 0.3 < order_t < 0.8, late  # measured 0.58 (0.099 s, 0.066 s)
     assert g1_err[-1] > 100 * abs(g1_ref)  # the error dwarfs the true G1 at yield
+
+
+def test_reentry_time_is_set_by_g1_at_yield(monkeypatch):
+    """The conditioning of the re-entry time at the default band. With IDA's e at yield put into
+    the explicit state at its yield event, the explicit scheme re-enters the critical regime
+    within 3 dt of IDA (measured 0.32 and 0.82 dt): its plastic phase is right, and the whole
+    lag comes from G1 at yield. A change of G1 at yield by 3.1e-11 (1e-9 in e) moves the
+    re-entry by 7.8e-5 s: kappa = d t / d G1 = 2.5e6 s. IDA's own tolerance runs give the same
+    kappa (rtol 1e-7 against 1e-10). The explicit scheme's G1 at yield is 0.022 dt (1/s) off, so
+    a first-order scheme would place the event kappa * 0.022 = 5e4 dt off even where the lag is
+    linear in the G1 error; at these dt it is 3300-6600 dt (the square-root regime)."""
+    import vep_ode.explicit as ex
+
+    scene = cc.SCENES[UNLOADING].replace(t_end=0.706)
+    ref = v.simulate(scene, rtol=1e-10)
+    rch = cc.regime_changes(ref)
+    y_ref = rch[rch.cause == "yield"].iloc[0]
+    g1_ref = float(G1(y_ref.sigma_q, y_ref.e, P))
+    t_ref = rch.t.iloc[-1]
+    enter = ex._Scheme.enter
+
+    def reentry(dt, de):
+        def enter_with_e(self, st, cause, to):
+            if cause == "yield":
+                st.e = float(y_ref.e) + de
+            return enter(self, st, cause, to)
+
+        monkeypatch.setattr(ex._Scheme, "enter", enter_with_e)
+        res = simulate_explicit(scene, dt)
+        monkeypatch.undo()
+        ev = cc.regime_changes(res)
+        assert list(ev.cause) == list(rch.cause)
+        y = ev[ev.cause == "yield"].iloc[0]
+        return ev.t.iloc[-1], float(G1(y.sigma_q, y.e, P))
+
+    for dt in (2e-5, 1e-5):
+        t, _ = reentry(dt, 0.0)
+        assert abs(t - t_ref) <= 3 * dt, (dt, t - t_ref)
+    (t_hi, g_hi), (t_lo, g_lo) = reentry(2e-5, 1e-9), reentry(2e-5, -1e-9)
+    kappa = (t_lo - t_hi) / (g_hi - g_lo)
+    assert 1.5e6 < kappa < 4e6, kappa  # measured 2.5e6 s
+    assert t_hi < t_ref < t_lo  # G1 at yield closer to the line: earlier re-entry
+    # IDA's own event error at rtol 1e-7 is its G1 error at yield times the same kappa
+    loose = cc.regime_changes(v.simulate(scene, rtol=1e-7))
+    y7 = loose[loose.cause == "yield"].iloc[0]
+    kappa_ida = (loose.t.iloc[-1] - t_ref) / (g1_ref - float(G1(y7.sigma_q, y7.e, P)))
+    assert kappa_ida == pytest.approx(kappa, rel=0.3), (kappa_ida, kappa)  # measured 2.5e6 s
 
 
 # -- properties of the explicit solution itself -------------------------------------------------
@@ -335,6 +444,22 @@ def test_crosscheck_command_prints_the_table(capsys):
         assert col in out
 
 
+def test_crosscheck_command_compares_the_unloading_events_at_its_event_band(capsys):
+    assert cc.main(["--scene", UNLOADING, "--dt", "8e-5", "--t-end", "0.7"]) == 0
+    out = capsys.readouterr().out
+    assert "critical band 1e-09 (both paths)" in out and "critical band 1 (both paths)" in out
+    assert "event logs compared at this band" in out
+    assert cc.main(["--scene", "ICV_st_2", "--dt", "1e-4", "--t-end", "0.01",
+                    "--critical-band", "1e-6"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("critical band 1e-06 (both paths)") == 1
+    with pytest.raises(SystemExit):
+        cc.main(["--scene", "ICV_st_2", "--critical-band", "0"])
+    with pytest.raises(ValueError, match="critical_band"):
+        cc.convergence_table(cc.SCENES["ICV_st_2"].replace(t_end=0.01), [1e-4],
+                             critical_band=-1.0)
+
+
 def test_convergence_table_validates_and_orders_dts():
     scene = cc.SCENES["ICV_st_2"].replace(t_end=0.02)
     with pytest.raises(ValueError, match="dt"):
@@ -381,3 +506,13 @@ def test_ten_second_scenes_converge_at_first_order(name):
     assert tab["err"].iloc[-1] <= 1.1 * tab["err"].iloc[0] * tab["dt"].iloc[-1] / tab["dt"].iloc[0]
     if name != "ICP_ss_7-unloading":
         assert tab["max_event_offset_dt"].iloc[-1] <= 3.0, tab
+
+
+@pytest.mark.slow
+def test_ten_second_unloading_scene_at_the_event_band():
+    tab = table(UNLOADING, SLOW, band=cc.EVENT_BANDS[UNLOADING])
+    orders = tab["order"].to_numpy()[1:]
+    assert np.all((orders > 0.9) & (orders < 1.1)), tab
+    assert tab["same_sequence"].all(), tab
+    assert tab["err"].iloc[-1] <= 1.1 * tab["err"].iloc[0] * tab["dt"].iloc[-1] / tab["dt"].iloc[0]
+    assert tab["max_event_offset_dt"].iloc[-1] <= 3.0, tab

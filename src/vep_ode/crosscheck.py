@@ -8,10 +8,18 @@ the control imposes (sigma under constant pressure, e under constant volume) has
 it is divided by its magnitude instead. The observed order between successive dts is
 log(err_i / err_i+1) / log(dt_i / dt_i+1).
 
+Both paths are run with the same critical band (``critical_band``: |sigma_q - K f0(e)| / sigma0
+below which a plastic state counts as on the critical state line); by default the one IDA uses
+at rtol_ref, max(1e-9, rtol_ref). ``EVENT_BANDS`` names the band at which a scene's event logs
+are compared when that band is not the default: in ICP_ss_7-unloading the time at which the state
+re-enters the critical regime is ill-conditioned at the default band (docs/model.md, "The
+unloading scene").
+
 From the command line::
 
     python -m vep_ode.crosscheck                      # the four scenes of issue 4, quick set
     python -m vep_ode.crosscheck --scene ICV_st_2 --dt 1e-4 5e-5 2.5e-5 --t-end 10
+    python -m vep_ode.crosscheck --scene ICP_ss_7-unloading --critical-band 1
 """
 
 from __future__ import annotations
@@ -29,9 +37,9 @@ from .explicit import simulate_explicit
 from .params import TABLE_II, Parameters
 from .scene import Scene
 
-__all__ = ["SCENES", "QUICK", "scaled_errors", "compare_events", "regime_changes",
-           "convergence_study", "convergence_table", "ConvergenceStudy", "observed_order",
-           "format_table", "main"]
+__all__ = ["SCENES", "QUICK", "EVENT_BANDS", "default_band", "scaled_errors", "compare_events",
+           "regime_changes", "convergence_study", "convergence_table", "ConvergenceStudy",
+           "observed_order", "format_table", "main"]
 
 QUANTITIES = ("e", "T", "sigma", "tau")
 
@@ -63,6 +71,15 @@ QUICK = {
     "ICV_st_2": (1.0, (8e-5, 4e-5, 2e-5), 1e-10),
     "ICP_ss_7-unloading": (0.9, (2e-5, 1e-5, 5e-6), 1e-10),
 }
+
+#: the critical band at which a scene's event logs are compared, where it is not the default.
+#: ICP_ss_7-unloading yields at |K G1| = 6.7e-4 sigma0 and then stays within 1.2e-3 sigma0 of the
+#: critical state line for 10 ms before re-entering the critical regime. The time of that
+#: re-entry moves by 7.8e4 s per unit error in e at yield, and the explicit scheme's e at yield
+#: is 0.72 dt (1/s) off: |K G1| at yield is 0.55 sigma0 off at dt = 2e-5 s. A band of 1 sigma0
+#: (e within 2.6e-5 of the critical state line) is above that error at every dt of the tests,
+#: so both paths count the state at yield as critical; IDA's solution moves by 3e-8 in e.
+EVENT_BANDS = {"ICP_ss_7-unloading": 1.0}
 
 
 def _imposed(scene: Scene) -> set[str]:
@@ -129,18 +146,26 @@ def _default_grid(t_end: float, dts) -> np.ndarray:
     return grid
 
 
+def default_band(rtol_ref: float) -> float:
+    """The critical band IDA uses by default at rtol_ref: max(1e-9, rtol_ref)."""
+    return max(1e-9, float(rtol_ref))
+
+
 def reference_solution(scene: Scene, t_eval, rtol_ref: float = 1e-10,
-                       params: Parameters | None = None):
-    """The IDA solution at rtol_ref on t_eval."""
+                       params: Parameters | None = None, critical_band: float | None = None):
+    """The IDA solution at rtol_ref on t_eval, with the critical band ``critical_band`` (default
+    ``default_band(rtol_ref)``)."""
     from .simulate import simulate  # local: simulate may import this package's explicit module
 
-    return simulate(scene, rtol=rtol_ref, t_eval=t_eval, params=params)
+    band = default_band(rtol_ref) if critical_band is None else critical_band
+    return simulate(scene, rtol=rtol_ref, t_eval=t_eval, params=params, critical_band=band)
 
 
 @dataclass
 class ConvergenceStudy:
     """A convergence study: ``table`` (see ``convergence_table``), the explicit ``results`` (one
-    ``Result`` per row of the table), the IDA ``reference`` and the fitted ``slope``."""
+    ``Result`` per row of the table), the IDA ``reference``, the fitted ``slope`` and the
+    ``critical_band`` both paths used."""
 
     scene: Scene
     table: pd.DataFrame
@@ -148,15 +173,24 @@ class ConvergenceStudy:
     reference: object
     rtol_ref: float
     slope: float
+    critical_band: float = 1e-9
 
 
 def convergence_study(scene: Scene, dts, rtol_ref: float = 1e-10, t_eval=None,
                       params: Parameters | None = None, reference=None,
-                      quantities=QUANTITIES) -> ConvergenceStudy:
+                      quantities=QUANTITIES,
+                      critical_band: float | None = None) -> ConvergenceStudy:
     """Run the explicit scheme at each dt (in decreasing order) against an IDA reference at
     ``rtol_ref`` on the output grid ``t_eval`` (default: about 1000 intervals, each a whole
-    number of the largest dt). ``reference`` replaces the IDA run."""
+    number of the largest dt). Both run with the critical band ``critical_band`` (default
+    ``default_band(rtol_ref)``, IDA's own default). ``reference`` replaces the IDA run; it
+    should have been computed with the same band."""
     p = params or TABLE_II
+    band = default_band(rtol_ref) if critical_band is None else critical_band
+    if isinstance(band, bool) or not isinstance(band, (int, float)) or not (
+            math.isfinite(band) and band > 0):
+        raise ValueError(f"critical_band={critical_band!r} is out of range: admissible (0, inf)")
+    band = float(band)
     dts = sorted((float(d) for d in dts), reverse=True)
     if not dts:
         raise ValueError("dts is empty: give at least one time step")
@@ -164,11 +198,12 @@ def convergence_study(scene: Scene, dts, rtol_ref: float = 1e-10, t_eval=None,
         if not (d > 0 and math.isfinite(d) and d <= scene.t_end):
             raise ValueError(f"dt={d!r} s is out of range: admissible (0, t_end={scene.t_end}] s")
     grid = _default_grid(scene.t_end, dts) if t_eval is None else np.asarray(t_eval, float)
-    ref = reference if reference is not None else reference_solution(scene, grid, rtol_ref, p)
+    ref = (reference if reference is not None
+           else reference_solution(scene, grid, rtol_ref, p, band))
     rows, results = [], []
     for d in dts:
         t0 = time.perf_counter()
-        res = simulate_explicit(scene, d, params=p, t_eval=grid)
+        res = simulate_explicit(scene, d, params=p, t_eval=grid, critical_band=band)
         wall = time.perf_counter() - t0
         results.append(res)
         errs = scaled_errors(res, ref, scene, quantities)
@@ -187,28 +222,33 @@ def convergence_study(scene: Scene, dts, rtol_ref: float = 1e-10, t_eval=None,
     else:
         slope = math.nan
     # small attrs only: pandas deep-copies them on every column access
-    table.attrs.update(slope=slope, rtol_ref=rtol_ref, t_end=scene.t_end)
+    table.attrs.update(slope=slope, rtol_ref=rtol_ref, t_end=scene.t_end, critical_band=band)
     return ConvergenceStudy(scene=scene, table=table, results=results, reference=ref,
-                            rtol_ref=rtol_ref, slope=slope)
+                            rtol_ref=rtol_ref, slope=slope, critical_band=band)
 
 
 def convergence_table(scene: Scene, dts, rtol_ref: float = 1e-10, t_eval=None,
                       params: Parameters | None = None, reference=None,
-                      quantities=QUANTITIES) -> pd.DataFrame:
+                      quantities=QUANTITIES, critical_band: float | None = None) -> pd.DataFrame:
     """The table of ``convergence_study``: one row per dt, in decreasing order.
 
     Columns: dt [s], steps, wall_time [s], err (the largest scaled error), order (observed
     order of ``err`` relative to the previous row), err_<q> for each quantity, same_sequence
     (same regime changes in the same order as the reference) and max_event_offset_dt (the
     largest |event time offset| / dt). ``attrs``: "slope" (least-squares slope of log err
-    against log dt over all rows), "rtol_ref" and "t_end".
+    against log dt over all rows), "rtol_ref", "t_end" and "critical_band" (the band both paths
+    used, see ``convergence_study``).
     """
-    return convergence_study(scene, dts, rtol_ref, t_eval, params, reference, quantities).table
+    return convergence_study(scene, dts, rtol_ref, t_eval, params, reference, quantities,
+                             critical_band).table
 
 
 def format_table(name: str, table: pd.DataFrame) -> str:
+    band = table.attrs.get("critical_band")
     head = (f"{name}: t_end={table.attrs['t_end']:g} s, reference IDA rtol="
-            f"{table.attrs['rtol_ref']:g}, fitted slope {table.attrs['slope']:.3f}")
+            f"{table.attrs['rtol_ref']:g}, critical band "
+            f"{'?' if band is None else format(band, 'g')} (both paths), fitted slope "
+            f"{table.attrs['slope']:.3f}")
     cols = ["dt", "steps", "wall_time", "err", "order", *[c for c in table.columns
                                                          if c.startswith("err_")],
             "same_sequence", "max_event_offset_dt"]
@@ -224,19 +264,29 @@ def main(argv=None) -> int:
                     help="scene name (repeatable; default: all four)")
     ap.add_argument("--dt", type=float, nargs="+", help="time steps [s] (default: the quick set)")
     ap.add_argument("--t-end", type=float, help="end time [s] (default: the quick t_end)")
-    ap.add_argument("--rtol-ref", type=float,
-                    help="IDA reference rtol (default: 1e-10; 1e-9 for the unloading scene)")
+    ap.add_argument("--rtol-ref", type=float, help="IDA reference rtol (default: 1e-10)")
+    ap.add_argument("--critical-band", type=float,
+                    help="critical band of both paths, in sigma0 (default: max(1e-9, rtol-ref); "
+                         "a scene of EVENT_BANDS gets a second table at its event band)")
     args = ap.parse_args(argv)
+    if args.critical_band is not None and not (math.isfinite(args.critical_band)
+                                               and args.critical_band > 0):
+        ap.error(f"--critical-band {args.critical_band!r} is out of range: admissible (0, inf)")
     names = args.scene or list(SCENES)
     for name in names:
         t_end_q, dts_q, rtol_q = QUICK[name]
         t_end = args.t_end if args.t_end is not None else t_end_q
         scene = SCENES[name].replace(t_end=t_end)
-        table = convergence_table(scene, args.dt or dts_q,
-                                  rtol_ref=args.rtol_ref if args.rtol_ref is not None else rtol_q)
-        print(format_table(name, table))
-        print()
-        sys.stdout.flush()
+        rtol = args.rtol_ref if args.rtol_ref is not None else rtol_q
+        bands = ([args.critical_band] if args.critical_band is not None
+                 else [None] + ([EVENT_BANDS[name]] if name in EVENT_BANDS else []))
+        for band in bands:
+            table = convergence_table(scene, args.dt or dts_q, rtol_ref=rtol, critical_band=band)
+            print(format_table(name, table))
+            if band is not None and band == EVENT_BANDS.get(name):
+                print("(event logs compared at this band: see EVENT_BANDS)")
+            print()
+            sys.stdout.flush()
     return 0
 
 

@@ -29,8 +29,9 @@ first order. docs/model.md, "The explicit reference scheme", gives the reasons:
   sigma_q = 0 (critical) or e = e_c (collisional) is shortened to the crossing, found by linear
   interpolation of that function over the step. The state is then put exactly on the boundary
   (tau_q onto the locus; onto the critical state line by moving e under constant pressure and
-  sigma_q under constant volume), and the rest of the step is taken in the new regime. An event
-  is logged at the time the first step in the new regime starts;
+  sigma_q under constant volume, also when the state yields inside the critical band), and the
+  rest of the step is taken in the new regime. An event is logged at the time the first step in
+  the new regime starts;
 - temperature: Eq. 35 is stepped forward in sqrt(T), whose rate T_dot / (2 sqrt T) stays finite
   at T = 0. A step that would drive sqrt(T) below zero is an instability and raises;
 - stability: the scheme is explicit in e and T. dt must stay below about 9.6e-5 s in the
@@ -353,6 +354,18 @@ class _Scheme:
             st.q = -tr.sig1 if (regime == COLL or not self.qs) else -tr.sc
         st.regime = regime
 
+    def onto_critical_line(self, st: _State) -> str:
+        """Put a state on the yield locus onto the critical state line (constant pressure: e at
+        the same stresses; constant volume: sigma_q at the imposed e) and return the regime it is
+        then in: critical, or collisional at e >= e_c or at the origin."""
+        p = self.p
+        if self.cp:
+            st.e = float(critical_state_void_ratio(st.sq, p))
+        else:
+            st.sq = p.K * float(f0(st.e, p))
+            st.tq = st.sign * float(yield_strength(st.sq, p)) if st.sq > 0 else 0.0
+        return CR if (st.e < p.e_c and st.sq > self.origin) else COLL
+
     def enter(self, st: _State, cause: str, to: str) -> str:
         """Put the state exactly on the boundary of ``cause`` and return the regime entered."""
         p = self.p
@@ -360,15 +373,11 @@ class _Scheme:
             st.sign = 1.0 if st.tq > 0 else (-1.0 if st.tq < 0 else (1.0 if st.gd >= 0 else -1.0))
             st.tq = st.sign * float(yield_strength(st.sq, p))
             if abs(st.sq - p.K * float(f0(st.e, p))) <= self.band:
-                to = CR if st.e < p.e_c else COLL
+                # yielding inside the critical band: on the critical state line, and put onto
+                # it as at G1 = 0 (the DAE projects a plastic mode settled inside the band too)
+                to = self.onto_critical_line(st)
         elif cause in ("critical_state_below", "critical_state_above"):
-            if self.cp:
-                st.e = float(critical_state_void_ratio(st.sq, p))
-            else:
-                st.sq = p.K * float(f0(st.e, p))
-                st.tq = st.sign * float(yield_strength(st.sq, p)) if st.sq > 0 else 0.0
-            if not (st.e < p.e_c and st.sq > self.origin):
-                to = COLL
+            to = self.onto_critical_line(st)
         elif cause == "force_chains_form":
             st.sign = 1.0 if st.gd >= 0 else -1.0
         if to == COLL:
@@ -402,8 +411,10 @@ def simulate_explicit(scene, dt: float, params: Parameters | None = None, t_eval
     that crosses a regime boundary is also split at the crossing. ``t_eval`` gives the output
     times; by default every step is an output. ``critical_band`` is the value of
     |sigma_q - K f0(e)| / sigma0 below which a plastic state counts as on the critical state
-    line. ``origin_band`` is the value of sigma_q / sigma0 below which the force chains have
-    vanished. Both have the same meaning and defaults as in ``vep_ode.simulate``.
+    line (a state that yields inside it enters the critical regime and is put onto the line).
+    ``origin_band`` is the value of sigma_q / sigma0 below which the force chains have vanished.
+    Both have the same meaning as in ``vep_ode.simulate``; the defaults are IDA's at
+    rtol <= 1e-9 (IDA's default critical band is max(1e-9, rtol)).
 
     Returns a ``Result`` with the frame columns, event columns and statistics keys of the IDA
     path, and ``stats["method"] == "explicit"``. A frame row at time t holds the state at t, the
