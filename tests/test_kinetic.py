@@ -2,6 +2,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from vep_ode import Parameters
 from vep_ode import kinetic as kt
@@ -65,3 +67,19 @@ def test_temperature_rate_vectorised_and_balanced():
     r = kt.temperature_rate(e, T, 0.0, 1000.0, P)
     assert r.shape == (2,)
     assert kt.temperature_rate(0.7, 0.5, 0.0, 1000.0, P) == pytest.approx(r[0])
+
+
+@given(st.floats(min_value=P.e_s + 1e-9, max_value=4.0))
+def test_fast_scalar_coefficients_equal_table_i(e):
+    # the solvers' scalar form of Table I (kinetic.coefficients_function) is the same function
+    fast = kt.coefficients_function(P)(e)
+    ref = kt.collisional_coefficients(e, P)
+    for name, a, b in zip(ref._fields, ref, fast, strict=True):
+        assert b == pytest.approx(a, rel=1e-12, abs=0.0), name
+
+
+def test_fast_scalar_coefficients_follow_the_parameters():
+    q = P.replace(eps_r=0.9, c=0.7)
+    for e in (0.36, 0.7, P.e_g0_switch, 1.5, 3.0):
+        assert kt.coefficients_function(q)(e) == pytest.approx(kt.collisional_coefficients(e, q),
+                                                               rel=1e-12)

@@ -19,7 +19,8 @@ from .params import Parameters
 __all__ = [
     "concentration", "radial_distribution", "G", "F", "J", "f1", "f2", "f3", "f4", "zeta0_star",
     "zeta1_coefficient", "kappa_star", "eta_k_star", "nu_gamma_star", "lambda_star", "p_star",
-    "collisional_coefficients", "CollisionalCoefficients", "correlation_length", "dissipation",
+    "collisional_coefficients", "CollisionalCoefficients", "coefficients_function",
+    "correlation_length", "dissipation",
     "collisional_stress", "viscous_matrix", "h_vector", "temperature_rate",
 ]
 
@@ -196,6 +197,63 @@ def collisional_coefficients(e, p: Parameters) -> CollisionalCoefficients:
     return CollisionalCoefficients(
         G(e, p, g0), f1(e, p, g0), f2(e, p, g0), pref3 * zeta0_star(e, p, g0),
         pref3 * zeta1_coefficient(e, p, g0), f4(e, p, g0))
+
+
+def coefficients_function(p: Parameters):
+    """A fast scalar form of ``collisional_coefficients`` for one parameter set: e -> the same
+    ``CollisionalCoefficients``, to round-off (tests/test_kinetic.py).
+
+    The solvers evaluate Table I at every residual call with a new e (each Newton iterate
+    moves it), and the general functions above recompute g0 and every parameter-only factor
+    each time (47 microseconds a call, a third of a run's time); here the parameter-only
+    factors are computed once and the e-dependent part is plain float arithmetic."""
+    er, cs = float(p.eps_r), float(p.c_star)
+    switch, es = float(p.e_g0_switch), float(p.e_s)
+    dense_c = float(p.g0_dense_coefficient) * (0.51 - 0.49 * es)
+    jden = 24.0 - 6.0 * (1.0 - er) ** 2 - 5.0 * (1.0 - er**2)
+    j1 = 2.0 * (1.0 + er) * (3.0 * er - 1.0)
+    j2 = 4.0 * (1.0 + er)
+    z0c = (5.0 / 12.0) * (1.0 - er**2) * (1.0 + 3.0 * cs / 32)
+    nugc = ((1.0 + er) / 48.0 * (128.0 - 96.0 * er + 15.0 * er**2 - 15.0 * er**3
+                                 + cs / 64.0 * (15.0 * er**3 - 15.0 * er**2 + 498.0 * er - 434.0)))
+    extra = (5.0 / 64.0) * cs * (1.0 + 3.0 * cs / 64.0) * (1.0 - er**2)
+    cd_den = 0.5 * z0c + nugc + extra  # times g0
+    lam415 = (4.0 / 15.0) * lambda_star(p)
+    pm1c = 2.0 * (1.0 + er)
+    pm1_cs = (2.0 / 3.0 - er) * cs
+    c5 = (5.0 / 32.0) * (1.0 - er**2) * (1.0 + 3.0 * cs / 64.0)
+    kc = 128.0 / (5.0 * math.pi) * (1.0 + er) * (1.0 - cs / 32.0)
+    eta_num = 0.4 * (1.0 + er) * (1.0 - 3.0 * er)
+    eta_den = ((1.0 - 0.25 * (1.0 - er) ** 2) * (1.0 - cs / 64.0)
+               - (5.0 / 24.0) * (1.0 - er**2) * (1.0 + 3.0 * cs / 32.0))
+    f4c = (5.0 / 96.0) * _SQRT_PI
+    f2c = 8.0 / (5.0 * _SQRT_PI)
+    f3c = 144.0 / (5.0 * _SQRT_PI)
+    half1 = 0.5 * (1.0 + er)
+    pi32 = math.pi / 32.0
+    one_er = 1.0 - er
+    G4 = 0.8 * (1.0 + er)
+    make = CollisionalCoefficients
+
+    def coefficients(e: float) -> CollisionalCoefficients:
+        ope = 1.0 + e
+        if e >= switch:
+            g0 = (2.0 * e + 1.0) * ope * ope / (2.0 * e * e * e)
+        else:
+            g0 = dense_c * ope / (e - es) if e != es else math.inf
+        Gv = g0 / ope
+        f1v = (pm1c * Gv + 1.0) / ope
+        Jv = half1 + pi32 * (5.0 + j1 * Gv) * (5.0 + j2 * Gv) / (jden * Gv * Gv)
+        pref3 = f3c / (ope * ope)
+        pm1 = pm1c * Gv
+        pref = f4c * ope
+        cd_hat = pref / (cd_den * g0) * (lam415 * Gv + pm1 * pm1_cs)
+        z1 = pref * one_er * pm1 - c5 * g0 * cd_hat
+        eta = (1.0 - eta_num * Gv) / (g0 * eta_den)
+        f4v = f4c * (0.6 * kc * g0 / (ope * ope) - (2.0 / 3.0) * eta * (1.0 + G4 * Gv))
+        return make(Gv, f1v, f2c * Jv * Gv / ope, pref3 * z0c * g0, pref3 * z1, f4v)
+
+    return coefficients
 
 
 def correlation_length(e, T, v_dot, gamma_dot, p: Parameters):

@@ -120,8 +120,10 @@ class System:
         self.scales = np.array([sc[nm] for nm in names])
         self._coeff_cache = None
         self._memo_e, self._memo_cf = None, None
+        #: Table I at e, the fast scalar form (kinetic.coefficients_function)
+        self._coeff_fn = kt.coefficients_function(p)
         if not self.cp and self.coll:
-            self._coeff_cache = kt.collisional_coefficients(e_fixed, p)
+            self._coeff_cache = self._coeff_fn(e_fixed)
 
     # ---------------------------------------------------------------------------------------
     # state access
@@ -141,7 +143,7 @@ class System:
             return c
         if e != self._memo_e:
             self._memo_e = e
-            self._memo_cf = kt.collisional_coefficients(e, self.p)
+            self._memo_cf = self._coeff_fn(e)
         return self._memo_cf
 
     def void_ratio(self, y) -> float:
