@@ -435,3 +435,26 @@ def test_wide_origin_band_reaches_the_collisional_steady_state_without_tension()
     formed = ev[ev.cause == "force_chains_form"]
     assert len(formed) == 1 and formed.to_regime.iloc[0] == "visco-elastic"
     assert formed.sigma_q.iloc[0] == pytest.approx(1e-5 * 1e5)
+
+
+def test_explicit_reference_also_reaches_the_origin_denser_than_e_c():
+    # the paper's explicit scheme (no DAE logic) takes the same path as the DAE for KC-1's
+    # step to 6000 1/s: visco-elastic -> visco-elasto-plastic -> collisional at the origin, with
+    # e < e_c and no jump in e, and converges to the DAE solution at first order
+    sc = KC1_STEP.replace(t_end=0.05)
+    ref = v.simulate(sc, rtol=1e-8)
+    te = np.linspace(0.0, sc.t_end, 51)
+    errs = []
+    for dt in (2e-6, 1e-6):
+        x = v.simulate(sc, method="explicit", dt=dt)
+        assert x.regime_sequence == ref.regime_sequence == [
+            "visco-elastic", "visco-elasto-plastic", "collisional"]
+        ev, ev_ref = x.events.iloc[-1], ref.events.iloc[-1]
+        assert ev.cause == ev_ref.cause == "origin" and ev.e < P.e_c
+        assert abs(ev.t - ev_ref.t) <= 3 * dt
+        errs.append(max(np.abs(np.interp(te, x.frame.t, x.frame[c])
+                               - np.interp(te, ref.frame.t, ref.frame[c])).max()
+                        / np.ptp(ref.frame[c]) for c in ("e", "T", "tau")))
+    order = math.log(errs[0] / errs[1]) / math.log(2.0)
+    assert 0.8 < order < 1.2, errs  # measured 0.97 (1.0e-4, 5.1e-5)
+    assert errs[1] < 1e-4
