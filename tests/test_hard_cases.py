@@ -174,22 +174,50 @@ def test_compaction_ramp_to_2_gpa_is_resolved():
     assert gap == pytest.approx(gap_tight, rel=1e-4)
 
 
-#: ten times the pressure: e comes closer to e_s than rtol 1e-6 resolves
+#: ten times the pressure: with the analytic Jacobian still resolved (e - e_s = 4.03e-8 at rtol
+#: 1e-6, 1e-8 and 1e-10); the difference quotient (increment ~ 1e-8 |e - e_c|, a tenth of the
+#: gap) fails there
 COMPACTION_RAMP_20GPA = COMPACTION_RAMP.replace(
     sigma=v.PiecewiseLinear([0.0, 1.0, 10.0], [50e3, 50e3, 2e10]))
+#: a thousand times more: e reaches the guard at e - e_s = E_S_MARGIN
+COMPACTION_RAMP_2TPA = COMPACTION_RAMP.replace(
+    sigma=v.PiecewiseLinear([0.0, 1.0, 10.0], [50e3, 50e3, 2e12]))
+
+
+def test_compaction_ramp_to_20_gpa_is_resolved():
+    gaps = [v.simulate(COMPACTION_RAMP_20GPA, rtol=rtol).frame.e.iloc[-1] - P.e_s
+            for rtol in (1e-6, 1e-8)]
+    assert 0 < gaps[0] < 1e-7
+    assert gaps[0] == pytest.approx(gaps[1], rel=1e-5)
 
 
 def test_compaction_onto_e_s_stops_with_a_clear_error():
-    out = run(COMPACTION_RAMP_20GPA, budget=30.0)
+    out = run(COMPACTION_RAMP_2TPA, budget=30.0)
     assert out.kind == "out_of_domain", out.describe()
     err = out.error
-    check_explained(COMPACTION_RAMP_20GPA, err)
+    check_explained(COMPACTION_RAMP_2TPA, err)
     assert "shear-rigidity limit" in err.reason and "e_s" in err.reason
-    assert "IDA status" in err.reason  # which integrator failure the limit explains
+    gap = err.state["u"] + P.e_c - P.e_s
+    assert gap == pytest.approx(E_S_MARGIN, rel=1e-3)
+    assert 1.0 < err.t < COMPACTION_RAMP_2TPA.t_end
+    assert (err.partial.frame.e - P.e_s >= E_S_MARGIN * (1 - 1e-3)).all()
+    # the stop is a property of the solution, not of the tolerance
+    with pytest.raises(v.SolverError) as tight:
+        v.simulate(COMPACTION_RAMP_2TPA, rtol=1e-8)
+    assert tight.value.out_of_domain and tight.value.t == pytest.approx(err.t, rel=1e-5)
+
+
+def test_integrator_failure_near_e_s_is_explained():
+    # with the difference-quotient Jacobian the 20 GPa ramp fails in IDA (status -4) at
+    # e - e_s ~ 5e-8: that failure is reported as the shear-rigidity limit, with IDA's status
+    with pytest.raises(v.SolverError) as info:
+        v.simulate(COMPACTION_RAMP_20GPA, jacobian="dq")
+    err = info.value
+    assert err.out_of_domain and "shear-rigidity limit" in err.reason
+    assert "IDA status" in err.reason
     gap = err.state["u"] + P.e_c - P.e_s
     assert 0 < gap < 100 * RTOL * abs(err.state["u"])
-    assert 1.0 < err.t < COMPACTION_RAMP_20GPA.t_end
-    assert (err.partial.frame.e > P.e_s).all()
+    check_explained(COMPACTION_RAMP_20GPA, err)
 
 
 # -- failure reporting -----------------------------------------------------------------------------

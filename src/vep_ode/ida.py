@@ -17,7 +17,10 @@ from sksundae.ida import IDA
 
 from .errors import OutOfDomain, SolverError
 
-__all__ = ["RawSolution", "integrate"]
+__all__ = ["RawSolution", "integrate", "JACOBIANS"]
+
+#: Jacobians the driver can give IDA (see ``integrate``)
+JACOBIANS = ("analytic", "dq", "ida")
 
 
 @dataclass
@@ -60,7 +63,7 @@ def segment_setup(system, rtol, atol, stops, t0, t_end):
 
 def integrate(system, y0, mode, t0: float, t_end: float, *, t_eval=None, stops=(), rtol=1e-6,
               atol=None, max_step=0.0, max_events=10000, linsolver="dense",
-              jacobian="dq", max_steps=200_000) -> RawSolution:
+              jacobian="analytic", max_steps=200_000) -> RawSolution:
     """Integrate ``system`` from (t0, y0) in ``mode`` to ``t_end``.
 
     Output rows keep IDA's differential unknowns and put the algebraic ones back on the mode's
@@ -69,17 +72,18 @@ def integrate(system, y0, mode, t0: float, t_end: float, *, t_eval=None, stops=(
 
     ``atol`` is dimensionless (multiplied by the system's natural scale of each unknown) or an
     array in SI. ``t_eval``: output times (else every internal step and every event).
-    ``jacobian``: "dq" (the system's domain-safe difference quotient, ``System.dq_jacobian``)
-    or "ida" (IDA's internal difference quotient, which can step out of the residual's domain
-    near the origin of the yield locus; kept for comparison).
+    ``jacobian``: "analytic" (``vep_ode.jacobian.analytic_jacobian``, exact), "dq" (the
+    system's domain-safe difference quotient, ``System.dq_jacobian``) or "ida" (IDA's internal
+    difference quotient, which can step out of the residual's domain near the origin of the
+    yield locus; kept for comparison).
     ``max_steps``: budget of internal steps for the whole run; a run that exhausts it (a step
     size collapsed to round-off) stops with a ``SolverError`` instead of running forever.
     Raises ``SolverError`` (with the partial solution attached) when IDA fails.
     """
     if not (isinstance(max_steps, int) and max_steps >= 1):
         raise ValueError(f"max_steps={max_steps!r} is out of range: admissible integers >= 1")
-    if jacobian not in ("dq", "ida"):
-        raise ValueError(f"jacobian={jacobian!r} is not one of ('dq', 'ida')")
+    if jacobian not in JACOBIANS:
+        raise ValueError(f"jacobian={jacobian!r} is not one of {JACOBIANS}")
     wall0 = time.perf_counter()
     atol_vec, bounds = segment_setup(system, rtol, atol, stops, t0, t_end)
     sol = RawSolution()
@@ -107,8 +111,9 @@ def integrate(system, y0, mode, t0: float, t_end: float, *, t_eval=None, stops=(
                     max_num_steps=100000)
         if specs:
             opts.update(eventsfn=evfn, num_events=len(specs))
-        if jacobian == "dq":
-            opts.update(jacfn=system.dq_jacobian(mode))
+        jacfn = system.jacobian(mode, jacobian)
+        if jacfn is not None:
+            opts.update(jacfn=jacfn)
         # No IDA inequality constraint on sqrt(T): scikit-sundae 1.2 allocates the constraint
         # vector without zeroing it (entries not given carry garbage constraints) and accepts no
         # "unconstrained" type; sqrt(T) = 0 is repelling in the model itself (docs/model.md).

@@ -60,7 +60,7 @@ def simulate(scene: Scene, method: str = "ida", rtol: float = 1e-6, atol=None, t
              params: Parameters | None = None, *, critical_band: float | None = None,
              origin_band: float = 1e-9, energy: bool = False,
              max_step: float = 0.0, on_failure: str = "raise", dt: float | None = None,
-             max_steps: int = 200_000) -> Result:
+             max_steps: int = 200_000, jacobian: str = "analytic") -> Result:
     """Integrate a scene.
 
     ``method="ida"``: the DAE with SUNDIALS IDA and root-found regime changes. ``rtol`` is the
@@ -73,6 +73,8 @@ def simulate(scene: Scene, method: str = "ida", rtol: float = 1e-6, atol=None, t
     (the yield locus has a vertical tangent at the origin, docs/model.md).
     ``energy=True`` integrates the terms of the energy balance (Eq. 6) as extra quadratures and
     adds the columns W, Gamma_q, Gamma_c, E_kf, E_el and energy_residual to the frame.
+    ``jacobian``: "analytic" (exact, the default), "dq" (a domain-safe difference quotient) or
+    "ida" (IDA's own difference quotient), for comparisons.
     ``max_steps``: budget of IDA's internal steps for the whole run (a collapsed step size then
     stops with a ``SolverError`` instead of running forever).
     ``on_failure="return"`` returns the part computed before a solver failure, with
@@ -95,6 +97,8 @@ def simulate(scene: Scene, method: str = "ida", rtol: float = 1e-6, atol=None, t
     if not (isinstance(max_steps, (int, np.integer)) and not isinstance(max_steps, bool)
             and max_steps >= 1):
         raise ValueError(f"max_steps={max_steps!r} is out of range: admissible integers >= 1")
+    if jacobian not in ida.JACOBIANS:
+        raise ValueError(f"jacobian={jacobian!r} is not one of {ida.JACOBIANS}")
     p = params or TABLE_II
     te = None if t_eval is None else check_t_eval(t_eval, scene.t_end)
     # by default the band is the integration tolerance: closer than that to the critical state
@@ -125,7 +129,7 @@ def simulate(scene: Scene, method: str = "ida", rtol: float = 1e-6, atol=None, t
         tol = max(rtol, 1e-12)
         effects, auto = choose_effects(scene, scene.initial_state(p), p, tol)
     res = _run_ida(scene, p, effects, te, rtol, atol, max_step, band, origin_band,
-                   energy, on_failure, int(max_steps))
+                   energy, on_failure, int(max_steps), jacobian)
     if auto is not None:
         ok, measure = check_choice(effects, res.frame, scene, p, auto["tolerance"])
         auto.update(chosen=tuple(effects.names), check=measure, rerun=not ok)
@@ -133,7 +137,7 @@ def simulate(scene: Scene, method: str = "ida", rtol: float = 1e-6, atol=None, t
             auto["reason"] += (f"; the check on the solution gave {measure:.2e} >= tolerance, "
                                "rerun with all effects")
             res = _run_ida(scene, p, Effects(), te, rtol, atol, max_step, band,
-                           origin_band, energy, on_failure, int(max_steps))
+                           origin_band, energy, on_failure, int(max_steps), jacobian)
             auto["chosen"] = tuple(Effects().names)
         res.stats["auto"] = auto
         res.frame.attrs["auto"] = dict(auto)
@@ -141,13 +145,14 @@ def simulate(scene: Scene, method: str = "ida", rtol: float = 1e-6, atol=None, t
 
 
 def _run_ida(scene, p, effects, te, rtol, atol, max_step, critical_band, origin_band, energy,
-             on_failure, max_steps):
+             on_failure, max_steps, jacobian):
     system, y0, mode = build_system(scene, p, critical_band, effects=effects,
                                     origin_band=origin_band, energy=energy)
     stops = list(scene.kinks)
     try:
         raw = ida.integrate(system, y0, mode, 0.0, scene.t_end, t_eval=te, stops=stops,
-                            rtol=rtol, atol=atol, max_step=max_step, max_steps=max_steps)
+                            rtol=rtol, atol=atol, max_step=max_step, max_steps=max_steps,
+                            jacobian=jacobian)
     except SolverError as err:
         partial = build_result(system, err.partial, scene, p, "ida", complete=False,
                                message=str(err)) if err.partial is not None else None

@@ -336,6 +336,20 @@ class System:
 
         return res_fn
 
+    def jacobian(self, mode: Mode, kind: str = "analytic"):
+        """The integrator's Jacobian dF/dy + cj dF/dy' of the mode's residual as a
+        scikit-sundae ``jacfn``: "analytic" (``vep_ode.jacobian``), "dq" (``dq_jacobian``), or
+        None for "ida" (the integrator's own difference quotient)."""
+        if kind == "analytic":
+            from .jacobian import analytic_jacobian  # (it builds on this module)
+
+            return analytic_jacobian(self, mode)
+        if kind == "dq":
+            return self.dq_jacobian(mode)
+        if kind == "ida":
+            return None
+        raise ValueError(f"jacobian={kind!r} is not one of ('analytic', 'dq', 'ida')")
+
     def dq_jacobian(self, mode: Mode):
         """dF/dy + cj dF/dy' of the mode's residual by forward differences with increments that
         stay inside the residual's domain, as a scikit-sundae ``jacfn``.
