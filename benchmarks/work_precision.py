@@ -167,6 +167,10 @@ def _run_ida(bs: BenchScene, rtol, t_eval):
     return simulate(bs.scene, method="ida", rtol=rtol, t_eval=t_eval)
 
 
+def _run_ida_dq(bs: BenchScene, rtol, t_eval):
+    return simulate(bs.scene, method="ida", rtol=rtol, t_eval=t_eval, jacobian="dq")
+
+
 def _run_ida_reduced(bs: BenchScene, rtol, t_eval):
     return simulate(bs.scene.replace(effects=bs.reduced), method="ida", rtol=rtol, t_eval=t_eval)
 
@@ -220,7 +224,9 @@ def all_contenders() -> list[Contender]:
     cs = [Contender("IDA", "IDA", _run_ida, RTOLS),
           # the same solver with output at its own steps (t_eval=None): the Figure 6 timing
           Contender("IDA own steps", "IDA", _run_ida, (1e-4, 1e-6, 1e-8), on_grid=False,
-                    groups=("fig6",))]
+                    groups=("fig6",)),
+          # without the analytic Jacobian: the domain-safe difference quotient
+          Contender("IDA dq Jacobian", "IDA", _run_ida_dq, RTOLS, groups=wp)]
     if explicit_available():
         cs.append(Contender("explicit", "explicit", _run_explicit, DTS, "dt", groups=wp))
     # the hook: without vep_ode.explicit the contender is simply absent (see the README)
