@@ -282,23 +282,42 @@ def _quiet_simulate(bs, rtol, atol, t_eval):
         return err
 
 
-def reference(bs: BenchScene, grid, ladder=REF_LADDER) -> Reference:
-    """IDA at the tightest rung of ``ladder`` that converges; checked against rtol x 10."""
-    ref = None
-    for rtol, atol in ladder:
-        r = _quiet_simulate(bs, rtol, atol, grid)
-        if not isinstance(r, Exception):
-            ref = Reference(rtol, atol, exact_imposed(bs, r.frame), r)
-            break
-    if ref is None:
-        raise RuntimeError(f"no reference for {bs.name}: every rung of {ladder} failed")
+#: a rung of the reference ladder is accepted only if its check solution agrees to this (err);
+#: otherwise the next rung is tried (IDA at rtol = atol = 1e-12 has taken a spurious yield on the
+#: unloading scene, check err 1.57: benchmarks/README.md, S7)
+REF_CHECK_MAX = 1e-6
+
+
+def _check(bs: BenchScene, ref: Reference, grid) -> dict:
     for k in (10.0, 100.0):
         chk = _quiet_simulate(bs, ref.rtol * k, ref.atol, grid)
         if not isinstance(chk, Exception):
-            e = errors(bs, chk, ref.frame, ref.result.events)
-            ref.check = dict(rtol=ref.rtol * k, **e)
-            break
-    return ref
+            return dict(rtol=ref.rtol * k, **errors(bs, chk, ref.frame, ref.result.events))
+    return {}
+
+
+def reference(bs: BenchScene, grid, ladder=REF_LADDER) -> Reference:
+    """IDA at the tightest rung of ``ladder`` that converges and agrees with IDA at rtol x 10
+    (or x 100) to REF_CHECK_MAX; if no rung agrees, the tightest that converged (its check error
+    says so). Rejected rungs are listed in ``check["rejected"]``."""
+    first, rejected = None, []
+    for rtol, atol in ladder:
+        r = _quiet_simulate(bs, rtol, atol, grid)
+        if isinstance(r, Exception):
+            rejected.append(f"{rtol:g}/{atol}: failed")
+            continue
+        ref = Reference(rtol, atol, exact_imposed(bs, r.frame), r)
+        ref.check = _check(bs, ref, grid)
+        first = first or ref
+        err = ref.check.get("err", math.nan)
+        if np.isfinite(err) and err <= REF_CHECK_MAX:
+            ref.check["rejected"] = "; ".join(rejected)
+            return ref
+        rejected.append(f"{rtol:g}/{atol}: check err {err:.2g}")
+    if first is None:
+        raise RuntimeError(f"no reference for {bs.name}: every rung of {ladder} failed")
+    first.check["rejected"] = "; ".join(rejected) + " (none agreed: the tightest is used)"
+    return first
 
 
 def _scale(x_ref):
@@ -462,7 +481,8 @@ def run(scenes, contenders, *, repeats=5, budget=20.0, explicit_budget=10.0, dee
         r = refs[bs.name]
         log(f"reference {bs.name}: rtol={r.rtol:g} atol={r.atol} "
             f"check(rtol={r.check.get('rtol', math.nan):g}) err={r.check.get('err', math.nan):.2e}"
-            f" err_spec={r.check.get('err_spec', math.nan):.2e} [{time.perf_counter() - t0:.1f} s]")
+            f" err_spec={r.check.get('err_spec', math.nan):.2e} [{time.perf_counter() - t0:.1f} s]"
+            + (f" rejected: {r.check['rejected']}" if r.check.get("rejected") else ""))
     # global warm-up: one loose solve per contender (imports, first calls)
     for c in contenders:
         bs = next((b for b in scenes if b.group in c.groups), None)
@@ -655,7 +675,8 @@ def references_table(refs) -> pd.DataFrame:
     return pd.DataFrame([dict(scene=name, rtol=r.rtol, atol=r.atol, check_rtol=r.check.get("rtol"),
                               check_err=r.check.get("err"), check_err_spec=r.check.get("err_spec"),
                               check_err_final=r.check.get("err_final"),
-                              check_err_events=r.check.get("err_events"))
+                              check_err_events=r.check.get("err_events"),
+                              rejected=r.check.get("rejected", ""))
                          for name, r in refs.items()])
 
 
@@ -789,13 +810,15 @@ def summarize(df: pd.DataFrame, rt: pd.DataFrame, refs: pd.DataFrame, label: str
     # references
     L.append("References (IDA; check = IDA at 10x looser rtol against the reference: an upper "
              "bound of the reference's own error):\n")
-    L.append("| scene | rtol | atol | check err | check err_spec |")
-    L.append("|---|---|---|---|---|")
+    L.append("| scene | rtol | atol | check err | check err_spec | rejected rungs |")
+    L.append("|---|---|---|---|---|---|")
     for r in refs.itertuples(index=False):
         atol = "default" if r.atol is None or (isinstance(r.atol, float) and math.isnan(r.atol)) \
             else f"{float(r.atol):g}"
+        rej = getattr(r, "rejected", "")
+        rej = rej if isinstance(rej, str) else ""
         L.append(f"| {r.scene} | {r.rtol:g} | {atol} | {r.check_err:.1e} | "
-                 f"{r.check_err_spec:.1e} |")
+                 f"{r.check_err_spec:.1e} | {rej} |")
     L.append("")
     return "\n".join(L)
 
