@@ -236,7 +236,9 @@ def _map_figure(m: RegimeMap) -> Figure:
                   linewidth=0.3)
     failed = t[t["status"] != "ok"]
     timeouts = failed["error_type"] == "SceneTimeout"
-    for sel, mk in ((~timeouts, "x"), (timeouts, "+")):
+    # explained stops (the model's domain ends, e.g. the dilute limit) vs solver failures
+    domain = failed["error"].astype(str).str.contains("status out of domain", regex=False)
+    for sel, mk in ((domain & ~timeouts, "x"), (~domain & ~timeouts, "*"), (timeouts, "+")):
         if sel.any():
             ax.scatter(failed.loc[sel, "final_shear_rate"], failed.loc[sel, m.y] * yscale,
                        marker=mk, s=18, color="black", linewidths=0.8, zorder=3)
@@ -250,7 +252,8 @@ def _map_figure(m: RegimeMap) -> Figure:
     for n in names:
         if n in present:
             handles.append(Patch(facecolor=REGIME_COLORS[n], edgecolor="#777777",
-                                 label=_LABELS[n] + (" (x: solver error, +: timeout)"
+                                 label=_LABELS[n] + (" (x: out of domain, *: failure, "
+                                                     "+: timeout)"
                                                      if n == "failed" else "")))
     if m.control == CP:
         ys = np.geomspace(ye[0] / yscale, ye[-1] / yscale, 200)
