@@ -49,3 +49,17 @@ def test_vectorised():
     d11, d12, d22 = elastic_stiffness(s, t, P)
     assert d11.shape == (2,)
     assert d11[1] == pytest.approx(elastic_stiffness(5e4, 1e4, P)[0])
+
+
+def test_elastic_volumetric_strain_is_dE_dsigma_from_the_origin():
+    from vep_ode.elasticity import elastic_volumetric_strain, gibbs_energy
+
+    p = Parameters()
+    for sig, tau in ((1e-3, 0.0), (0.05, 0.02), (1.0, 0.5), (5e4, 2e4)):
+        h = 1e-6 * sig
+        d = (gibbs_energy(sig + h, tau, p) - gibbs_energy(sig - h, tau, p)) / (2 * h)
+        d0 = -1.0 / (p.k_bar * (1.0 - p.n))  # dE/dsigma_q at the origin
+        assert elastic_volumetric_strain(sig, tau, p) == pytest.approx(d - d0, rel=1e-6)
+    assert elastic_volumetric_strain(0.0, 0.0, p) == 0.0
+    arr = elastic_volumetric_strain(np.array([0.0, 1.0]), np.array([0.0, 0.0]), p)
+    assert arr[0] == 0.0 and arr[1] > 0.0

@@ -19,6 +19,7 @@ import pytest
 import vep_ode as v
 from test_properties import RTOL, check_complete, check_explained, reproducer, run
 from vep_ode import cli, ida, plots
+from vep_ode.elasticity import elastic_volumetric_strain
 from vep_ode.io import write_frame
 from vep_ode.params import TABLE_II as P
 from vep_ode.simulate import build_system
@@ -201,23 +202,27 @@ def test_compaction_onto_e_s_stops_with_a_clear_error():
     assert gap == pytest.approx(E_S_MARGIN, rel=1e-3)
     assert 1.0 < err.t < COMPACTION_RAMP_2TPA.t_end
     assert (err.partial.frame.e - P.e_s >= E_S_MARGIN * (1 - 1e-3)).all()
-    # the stop is a property of the solution, not of the tolerance
+    # the stop is a property of the solution, not of the tolerance. Its time is ill-conditioned:
+    # e creeps at -1.06e-10 1/s there, so a relative error d in the gap e - e_s (1e-9) moves it
+    # by d * 1e-9 / 1.06e-10 = 9.4 d s; rtol 1e-6 leaves d ~ 2e-5 (measured stops: 8.900988,
+    # 8.901140, 8.901142, 8.901142 s at rtol 1e-6 ... 1e-9)
     with pytest.raises(v.SolverError) as tight:
         v.simulate(COMPACTION_RAMP_2TPA, rtol=1e-8)
-    assert tight.value.out_of_domain and tight.value.t == pytest.approx(err.t, rel=1e-5)
+    assert tight.value.out_of_domain
+    assert abs(tight.value.t - err.t) <= 9.4 * 1e-4  # d <= 1e-4 at rtol 1e-6
 
 
-def test_integrator_failure_near_e_s_is_explained():
+def test_integrator_failure_near_e_s_carries_a_hint():
     # with the difference-quotient Jacobian the 20 GPa ramp fails in IDA (status -4) at
-    # e - e_s ~ 5e-8: that failure is reported as the shear-rigidity limit, with IDA's status
+    # e - e_s ~ 5e-8, which the analytic Jacobian resolves: it stays an integrator failure
+    # (IDA's status, not "out of domain"), and the reason says where it happened
     with pytest.raises(v.SolverError) as info:
         v.simulate(COMPACTION_RAMP_20GPA, jacobian="dq")
     err = info.value
-    assert err.out_of_domain and "shear-rigidity limit" in err.reason
-    assert "IDA status" in err.reason
+    assert not err.out_of_domain and err.status == -4
+    assert "near the shear-rigidity limit" in err.reason
     gap = err.state["u"] + P.e_c - P.e_s
     assert 0 < gap < 100 * RTOL * abs(err.state["u"])
-    check_explained(COMPACTION_RAMP_20GPA, err)
 
 
 # -- failure reporting -----------------------------------------------------------------------------
@@ -399,11 +404,18 @@ def test_kc1_plastic_flow_into_the_origin_of_the_locus(scene):
     ev = r.events.iloc[-1]
     assert ev.cause == "origin"
     f = r.frame
-    # the gas takes over at the void ratio the plastic flow reached (dense: e < e_c), no jump
+    # the gas takes over at the void ratio the plastic flow reached (dense: e < e_c), plus the
+    # elastic strain the vanishing force chains release (origin band to zero stress): no jump
     before = f[f.t <= ev.t].iloc[-2]
-    assert ev.e < P.e_c and ev.e == pytest.approx(before.e, abs=1e-6)
-    after = f[f.t >= ev.t].iloc[1]  # (the gas dilates from there on, continuously)
-    assert before.e <= after.e <= before.e + 2 * abs(after.v_dot) * (1 + after.e) * (after.t - before.t)
+    assert before.regime == "visco-elasto-plastic"
+    released = elastic_volumetric_strain(before.sigma_q, before.tau_q, P)
+    assert 0 < released < 1e-5
+    # (the row before is restored from the stress balance, so its sigma_q is the band's only
+    # to the integration error: the release is compared within a factor of 2)
+    assert ev.e < P.e_c
+    assert 0.0 < ev.e - before.e < 2.0 * (1 + before.e) * released
+    after = f[f.t > ev.t].iloc[0]  # (the gas dilates from there on, continuously)
+    assert ev.e <= after.e <= ev.e + 2 * abs(after.v_dot) * (1 + after.e) * (after.t - ev.t)
     fin = f.iloc[-1]
     assert fin.regime == "collisional" and fin.e > P.e_c
 
@@ -457,12 +469,13 @@ def test_wide_origin_band_reaches_the_collisional_steady_state_without_tension()
         fin = f.iloc[-1]
         assert fin.regime == s.regime == "collisional"
         assert fin.e == pytest.approx(s.e, rel=1e-9) and fin["T"] == pytest.approx(s.T, rel=1e-9)
-    # with the wide band the chains re-form at e_c at the instant they vanish (the gas
-    # compacts there for a moment): elastically from the origin band, never in tension
-    ev = r.events
-    formed = ev[ev.cause == "force_chains_form"]
-    assert len(formed) == 1 and formed.to_regime.iloc[0] == "visco-elastic"
-    assert formed.sigma_q.iloc[0] == pytest.approx(1e-5 * 1e5)
+        # the first version re-formed the chains at the instant they vanished (e left on e_c
+        # while the gas compacted for a moment); the vanishing chains release their elastic
+        # strain, which puts e just above e_c
+        assert r.regime_sequence == ["visco-elastic", "visco-elasto-plastic", "critical",
+                                     "collisional"]
+        ev = r.events.iloc[-1]
+        assert ev.cause == "force_chains_vanish" and ev.e > P.e_c
 
 
 def test_explicit_reference_also_reaches_the_origin_denser_than_e_c():
@@ -486,3 +499,25 @@ def test_explicit_reference_also_reaches_the_origin_denser_than_e_c():
     order = math.log(errs[0] / errs[1]) / math.log(2.0)
     assert 0.8 < order < 1.2, errs  # measured 0.97 (1.0e-4, 5.1e-5)
     assert errs[1] < 1e-4
+
+
+#: just below the threshold rate (3038 1/s at 50 kPa): the gas that takes over at the origin is
+#: denser than e_c and, on its own, would settle at e = 0.697 < e_c with v_dot -> 0-, never
+#: crossing zero; the steady state is critical (sigma_q = 1242 Pa)
+DENSE_GAS = v.Scene(sigma0=50e3, e0=0.66, final_shear_rate=3000.0, t_r=1e-3, t_end=300.0)
+
+
+def test_dense_gas_reforms_contacts_and_reaches_the_critical_steady_state():
+    s = v.steady_state(50e3, 3000.0)
+    assert s.regime == "critical"
+    seq = ["visco-elastic", "visco-elasto-plastic", "collisional", "visco-elastic",
+           "visco-elasto-plastic", "critical"]
+    for energy, rtol in ((False, 1e-6), (True, 1e-6), (False, 1e-8)):
+        r = v.simulate(DENSE_GAS, energy=energy, rtol=rtol)
+        check_complete(DENSE_GAS, r, energy=energy)
+        assert r.regime_sequence == seq, (energy, rtol)
+        ev = r.events
+        assert ev[ev.from_regime == "collisional"].cause.tolist() == ["dense_gas_compacts"]
+        fin = r.frame.iloc[-1]
+        assert fin.e == pytest.approx(s.e, abs=1e-9)
+        assert fin.sigma_q == pytest.approx(s.sigma_q, rel=1e-6)

@@ -43,7 +43,7 @@ import vep_ode as v
 from vep_ode import kinetic as kt
 from vep_ode.params import TABLE_II as P
 from vep_ode.plasticity import yield_strength
-from vep_ode.system import REGIMES
+from vep_ode.system import DENSE_GAS_EPS, REGIMES
 
 RTOL = 1e-6
 #: wall-time budget of one run [s]; a completed run of these scenes takes < 0.5 s on 2 cores
@@ -199,6 +199,9 @@ def check_complete(scene: v.Scene, r, energy: bool = False) -> dict:
     dense_gas = coll & (f.e < P.e_c - 1e-9)
     vmax = max(1.0, float(f.v_dot.abs().max()))
     assert (f.v_dot[dense_gas] <= 1e-6 * vmax).all(), "a gas denser than e_c compacts"
+    last = f.iloc[-1]
+    if dense_gas.iloc[-1]:  # ... and never settles there (its contacts re-form first)
+        assert last.v_dot < -0.5 * DENSE_GAS_EPS * abs(last.shear_rate), "dense gas settled"
     assert (f.e[f.regime == "critical"] <= P.e_c + 1e-9).all(), "critical regime beyond e_c"
     out = dict(control=ctrl, f=fmax)
     if energy:

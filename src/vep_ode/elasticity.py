@@ -11,7 +11,7 @@ import numpy as np
 from .params import Parameters
 
 __all__ = ["gibbs_energy", "elastic_energy", "p0_squared", "elastic_stiffness",
-           "elastic_compliance"]
+           "elastic_compliance", "elastic_volumetric_strain"]
 
 
 def _c_prime(p: Parameters) -> float:
@@ -38,6 +38,22 @@ def elastic_energy(sigma_q, tau_q, p: Parameters):
     Its rate is sigma_q . eps_dot^e (Eq. 9) along any stress path."""
     n = p.n
     return p0_squared(sigma_q, tau_q, p) ** (1.0 - 0.5 * n) / (p.p_a ** (1.0 - n) * p.k_bar * (2.0 - n))
+
+
+def elastic_volumetric_strain(sigma_q, tau_q, p: Parameters):
+    """Elastic volumetric strain from the origin of the stress plane to (sigma_q, tau_q),
+    dE_el/dsigma_q - dE_el/dsigma_q|origin = sigma_q p0^(-n) / (p_a^(1-n) k_bar (1-n))
+    (Eq. 15; positive in compaction) [-]. Finite at the origin although D^e vanishes there:
+    a skeleton loaded from zero stress to sigma_q compacts by this much."""
+    n = p.n
+    p0 = p0_squared(sigma_q, tau_q, p) ** 0.5
+    if isinstance(p0, np.ndarray):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out = sigma_q * p0 ** (-n) / (p.p_a ** (1.0 - n) * p.k_bar * (1.0 - n))
+        return np.where(p0 > 0, out, 0.0)
+    if p0 == 0.0:
+        return 0.0
+    return sigma_q * p0 ** (-n) / (p.p_a ** (1.0 - n) * p.k_bar * (1.0 - n))
 
 
 def elastic_stiffness(sigma_q, tau_q, p: Parameters):

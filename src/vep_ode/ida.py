@@ -136,13 +136,12 @@ def integrate(system, y0, mode, t0: float, t_end: float, *, t_eval=None, stops=(
                 sol.njev += r.njev
                 sol.complete = False
                 sol.wall_time = time.perf_counter() - wall0
-                why = system.explain_failure(r.t, r.y, rtol * np.abs(r.y) + atol_seg)
-                if why is not None:
-                    raise SolverError(float(r.t), mode.name, _state_dict(system, r.t, r.y),
-                                      "out of domain", f"{why} [IDA status {r.status}: "
-                                      f"{r.message}]", partial=sol)
+                # a failure next to a known singularity gets the system's hint; it stays an
+                # integrator failure (IDA's status), not an explained stop
+                hint = system.explain_failure(r.t, r.y, rtol * np.abs(r.y) + atol_seg)
+                msg = r.message if hint is None else f"{r.message} [{hint}]"
                 raise SolverError(float(r.t), mode.name, _state_dict(system, r.t, r.y), r.status,
-                                  r.message, partial=sol)
+                                  msg, partial=sol)
             sol.steps += 1
             tn = float(r.t)
             if sol.steps >= max_steps and tn < t_stop and r.status != 2:

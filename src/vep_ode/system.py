@@ -37,7 +37,7 @@ import numpy as np
 
 from . import kinetic as kt
 from .effects import Effects
-from .elasticity import elastic_compliance, elastic_energy, elastic_stiffness
+from .elasticity import elastic_compliance, elastic_energy, elastic_stiffness, elastic_volumetric_strain
 from .errors import OutOfDomain
 from .params import Parameters
 from .plasticity import yield_function, yield_normal_on_locus, yield_strength
@@ -50,6 +50,9 @@ VE, VEP, CR, COLL = 0, 1, 2, 3
 DILUTE_F4 = 1e-3
 #: e - e_s below which a constant-pressure run stops (see "shear_rigidity_limit")
 E_S_MARGIN = 1e-9
+#: a gas denser than e_c re-forms its contacts once its dilation rate falls below this fraction
+#: of the shear rate (see "dense_gas_compacts")
+DENSE_GAS_EPS = 1e-6
 REGIMES = ("visco-elastic", "visco-elasto-plastic", "critical", "collisional")
 
 
@@ -471,7 +474,9 @@ class System:
             elif nm == "force_chains_form":
                 out.append(e - p.e_c)
             elif nm == "dense_gas_compacts":  # a gas denser than e_c stops dilating
-                out.append(v if e < p.e_c else -1.0)
+                # (v_dot -> 0- towards a gas-only steady state below e_c is reached only
+                # asymptotically: the threshold is crossed in finite time)
+                out.append(v + DENSE_GAS_EPS * abs(gd) if e < p.e_c else -1.0)
             elif nm == "shear_rigidity_limit":  # e -> e_s, where g0 and Table I diverge
                 out.append(e - p.e_s - E_S_MARGIN)
             elif nm == "dilute_limit":  # f4 (normal collisional viscosity) -> 0
@@ -483,22 +488,23 @@ class System:
         return out
 
     def explain_failure(self, t, y, resolution) -> str | None:
-        """Why an integrator failure at (t, y) is a limit of the model, or None.
+        """A hint for an integrator failure at (t, y) next to a singularity of the model, or
+        None. ``resolution``: the integrator's absolute error tolerance of each unknown at y.
 
-        ``resolution``: the integrator's absolute error tolerance of each unknown at y. Within
-        100 of them of e_s (the shear-rigidity singularity of g0 and Table I) the corrector's
-        iterates step beyond e_s, where the residual is undefined."""
+        Within 100 of them of e_s (the shear-rigidity singularity of g0 and Table I) the
+        corrector's iterates can step beyond e_s, where the residual is undefined; the
+        analytic Jacobian resolves e down to e - e_s ~ 1e-9 (docs/model.md), so a failure
+        there is reported with this hint, not as an explained stop."""
         if not self.cp:
             return None
         e = self.void_ratio(y)
         gap = e - self.p.e_s
         res_e = float(resolution[self.idx["u"]])
         if gap < 100.0 * res_e:
-            return (f"shear-rigidity limit: e = {e:.10g} is {gap:.3g} above e_s = {self.p.e_s:g}, "
-                    f"less than 100 times the integration tolerance of e ({res_e:.3g}). g0 and the "
-                    "Table I coefficients diverge at e_s, so the loading compacts the material "
-                    "beyond the range this tolerance resolves (a tighter rtol gets closer; "
-                    "docs/model.md)")
+            return (f"near the shear-rigidity limit: e = {e:.10g} is {gap:.3g} above e_s = "
+                    f"{self.p.e_s:g}, less than 100 times the integration tolerance of e "
+                    f"({res_e:.3g}), where g0 and the Table I coefficients diverge; a tighter "
+                    "rtol or the analytic Jacobian resolves closer (docs/model.md)")
         return None
 
     def events_function(self, mode: Mode):
@@ -654,13 +660,29 @@ class System:
             y[self.idx["sq"]] = p.K * _f0(self.e_fixed, p)
         if self.qs and mode.regime == VE:
             # the elastic stiffness vanishes at the origin of the locus (D^e ~ sigma_q^n): force
-            # chains re-formed from a gas start from the origin band, not from sigma_q = 0
+            # chains re-formed from a gas start from the origin band, not from sigma_q = 0, and
+            # the skeleton has compacted by the elastic strain from the origin to there (without
+            # it e would carry an error ~ sqrt(band), docs/model.md)
             i_sq, i_tq = self.idx["sq"], self.idx["tq"]
             sref = self.sigma_prog.value(t) if self.cp else 0.0
             floor = self.origin_band * self.sigma_scale
             if sref + y[i_sq] < floor and y[i_tq] == 0.0:
+                gained = elastic_volumetric_strain(floor, 0.0, p) - elastic_volumetric_strain(
+                    max(sref + y[i_sq], 0.0), 0.0, p)
                 y[i_sq] = floor - sref
+                if self.cp:
+                    iu = self.idx["u"]
+                    y[iu] = (1.0 + p.e_c + y[iu]) * math.exp(-gained) - 1.0 - p.e_c
         if self.qs and self.cp and mode.regime == COLL:
+            # the force chains vanish at sigma_q = origin_band sigma0: their elastic strain is
+            # released (the skeleton dilates by it) as sigma_q, tau_q go to zero
+            sig0, tau0 = self.stresses(t, y)
+            if sig0 > 0.0:
+                iu = self.idx["u"]
+                released = elastic_volumetric_strain(sig0, tau0, p)
+                y[iu] = (1.0 + p.e_c + y[iu]) * math.exp(released) - 1.0 - p.e_c
+                y[self.idx["sq"]] = -self.sigma_prog.value(t)
+                y[self.idx["tq"]] = 0.0
             # force chains vanish on the critical state line at sigma_q = origin_band sigma0,
             # which puts e a distance origin_band sigma0 (1 + e_c)^2 / (K a) below e_c: snap it
             # onto e_c (else a gas that compacts at once would never cross e_c). A gas entered
@@ -717,6 +739,9 @@ class System:
             return True
         yc, vc = self.solve_algebraic(Mode(mode.regime, False, mode.sign), t, y)
         e = self.void_ratio(yc)
+        # (at a restart any positive argument opens it; at sigma_c_zero the bracket stays open
+        # only if sqrt(T) X > 1e-12 sigma0, so a closed mode can start with 0 < sigma_c-to-be
+        # <= 1e-12 sigma0, which it then never carries: harmless, docs/model.md)
         return self.bracket(e, yc[ix["s"]], vc, self.coeffs(e)) > 0
 
     def transition(self, mode: Mode, cause: str, t, y) -> Mode:
@@ -737,22 +762,12 @@ class System:
             new = Mode(CR if e < p.e_c else COLL, mode.open, mode.sign)
         elif cause in ("origin", "force_chains_vanish"):
             new = Mode(COLL, True, mode.sign)
-        elif cause == "dense_gas_compacts":
-            # a gas entered at the origin of the locus denser than e_c (KC-1) that starts to
-            # compact loads its contacts elastically, from the origin band
+        elif cause in ("dense_gas_compacts", "force_chains_form"):
+            # contacts re-form (the gas compacts through e_c, or a gas denser than e_c stops
+            # dilating): at the origin of the locus, where the elastic compliance is unbounded,
+            # so any loading is taken up elastically first, from the origin band (a gas
+            # compacting at zero shear rate relaxes onto the static lower boundary of Figure 4)
             new = Mode(VE, True, 1.0 if gd >= 0 else -1.0)
-        elif cause == "force_chains_form":
-            # contacts re-form at e_c: onto the critical state line if the shear loads them
-            # plastically, else elastically (a gas compacting at zero shear rate relaxes onto
-            # the static lower boundary of Figure 4 through the visco-elastic regime)
-            cand = Mode(CR, True, 1.0 if gd >= 0 else -1.0)
-            ys, v = self.solve_algebraic(cand, t, self.project(cand, t, y))
-            sc_, tc_ = self.stresses(t, ys)
-            # at the origin of the locus (sigma_q on the line within the origin band) the elastic
-            # compliance is unbounded: any loading is taken up elastically first
-            lam = (self.plastic_multiplier(cand, sc_, tc_, self.void_ratio(ys), v, gd)
-                   if sc_ > self.origin_band * self.sigma_scale else -1.0)
-            new = cand if lam > 0 else Mode(VE, True, cand.sign)
         elif cause == "dilute_limit":
             raise OutOfDomain(
                 f"dilute limit at e = {e:.6g}: the normal collisional viscosity f4 = kappa* - "
