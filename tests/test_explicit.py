@@ -516,3 +516,99 @@ def test_ten_second_unloading_scene_at_the_event_band():
     assert tab["same_sequence"].all(), tab
     assert tab["err"].iloc[-1] <= 1.1 * tab["err"].iloc[0] * tab["dt"].iloc[-1] / tab["dt"].iloc[0]
     assert tab["max_event_offset_dt"].iloc[-1] <= 3.0, tab
+
+
+# -- contacts re-form: the DAE's transitions at the origin ---------------------------------------
+#: both paths at the same bands: with critical_band = origin_band = 1e-9 IDA's effective origin
+#: band, max(origin_band, min(critical_band, 1e-6)), is 1e-9 too
+BAND = 1e-9
+#: a step to 6000 1/s that reaches the origin denser than e_c (e = 0.666) and then relaxes at
+#: zero rate: the gas dilates through e_c, compacts back through it and re-forms its contacts
+#: (force_chains_form) into the visco-elastic regime, never directly critical
+RELAXATION = v.Scene(sigma0=50e3, e0=0.66, shear_rate=v.PiecewiseConstant([0, 5e-5], [6000, 0]),
+                     t_end=4e-4)
+#: just below the threshold rate: the gas that takes over at the origin (e = 0.667) stops
+#: dilating at e = 0.697 < e_c and re-forms its contacts there (dense_gas_compacts), yielding at
+#: once (t_end shortened from tests/test_hard_cases.py's DENSE_GAS to 3 ms after that)
+DENSE_GAS = v.Scene(sigma0=50e3, e0=0.66, final_shear_rate=3000.0, t_r=1e-3, t_end=0.015)
+REFORM = {
+    "relaxation": (RELAXATION, (5e-8, 2.5e-8), ["yield", "origin", "force_chains_form"]),
+    "dense_gas": (DENSE_GAS, (1e-6, 5e-7),
+                  ["yield", "origin", "dense_gas_compacts", "yield"]),
+}
+
+
+def reform_study(name):
+    key = ("reform", name)
+    if key not in _CACHE:
+        sc, dts, _causes = REFORM[name]
+        te = np.linspace(0.0, sc.t_end, 201)
+        ref = v.simulate(sc, rtol=1e-10, t_eval=te, critical_band=BAND, origin_band=BAND)
+        runs = [simulate_explicit(sc, dt, t_eval=te, critical_band=BAND, origin_band=BAND)
+                for dt in dts]
+        errs = [{q: float(np.max(np.abs(x.frame[q].to_numpy() - ref.frame[q].to_numpy()))
+                          / np.ptp(ref.frame[q])) for q in ("e", "T", "tau")} for x in runs]
+        _CACHE[key] = (ref, runs, errs)
+    return _CACHE[key]
+
+
+@pytest.mark.parametrize("name", list(REFORM))
+def test_contacts_reform_with_the_daes_sequence_causes_and_event_times(name):
+    """Both paths: the same regime changes with the same causes, each within 3 dt."""
+    sc, dts, causes = REFORM[name]
+    ref, runs, _errs = reform_study(name)
+    assert list(cc.regime_changes(ref).cause) == causes
+    for dt, x in zip(dts, runs, strict=True):
+        cmp = cc.compare_events(x, ref)
+        assert cmp["same_sequence"], cmp["sequence"]
+        assert cmp["causes"] == cmp["reference_causes"] == causes
+        # measured (dt coarse, fine): relaxation 0.06, -1.34, 2.65 and 0.07, -1.51, 2.65 dt;
+        # dense gas -0.44, -2.23, -1.53, -1.53 and -0.44, -2.45, -1.05, -1.05 dt. The origin is
+        # reached tangentially (sigma_q ~ (t_0 - t)^2), so its linearly interpolated crossing
+        # converges slightly slower than dt (order 0.87 over dt 5e-8 ... 6.25e-9 s). The
+        # relaxation's force_chains_form is 2.65 dt late at both dt: e crosses e_c slowly
+        # there, and the offset is the first-order error in e over that rate
+        assert np.all(np.abs(cmp["offsets"]) <= 3.0 * dt), (cmp["offsets"] / dt)
+    seq = [ref.events.from_regime.iloc[0], *cc.regime_changes(ref).to_regime]
+    assert REGIMES[2] not in seq  # contacts re-form visco-elastic, never directly critical
+
+
+@pytest.mark.parametrize("name", list(REFORM))
+def test_contacts_reform_at_the_origin_band_after_the_elastic_compaction(name):
+    """The re-formed state in both paths: sigma_q = origin_band sigma0, tau_q = 0, and the void
+    ratio compacted by the elastic strain from the origin to there. At force_chains_form e is
+    e_c before the compaction (the explicit e is linear within a step, so the located crossing
+    is exact to rounding)."""
+    from vep_ode.elasticity import elastic_volumetric_strain
+
+    sc, _dts, causes = REFORM[name]
+    ref, runs, _errs = reform_study(name)
+    cause = causes[2]
+    strain = float(elastic_volumetric_strain(BAND * sc.sigma0, 0.0, P))
+    for res in (ref, *runs):
+        ev = res.events[res.events.cause == cause].iloc[0]
+        assert ev.to_regime == REGIMES[0]
+        # (to rounding at the scale of sigma0: both paths carry sigma_q - sigma; IDA's is
+        # 2.4e-12 Pa off)
+        assert ev.sigma_q == pytest.approx(BAND * sc.sigma0, abs=1e-12 * sc.sigma0)
+        assert ev.tau_q == 0.0
+        assert ev.e < P.e_c
+        if cause == "force_chains_form":
+            assert 1.0 + ev.e == pytest.approx((1.0 + P.e_c) * math.exp(-strain), abs=1e-12)
+        origin = res.events[res.events.cause == "origin"].iloc[0]
+        assert origin.to_regime == REGIMES[3] and origin.e < P.e_c  # the gas keeps its e
+        assert origin.sigma_q == origin.tau_q == 0.0
+
+
+@pytest.mark.parametrize("name", list(REFORM))
+def test_contacts_reform_converges_at_first_order(name):
+    """e, T and tau (each scaled by its range over IDA's solution, max over 201 output times)
+    converge at first order. Measured orders (e, T, tau): relaxation 1.00, 1.02, 1.00; dense gas
+    1.00, 1.00, 1.00."""
+    _sc, dts, _causes = REFORM[name]
+    _ref, _runs, errs = reform_study(name)
+    order = {q: math.log(errs[0][q] / errs[1][q]) / math.log(dts[0] / dts[1]) for q in errs[0]}
+    assert all(0.9 < o < 1.1 for o in order.values()), (order, errs)
+    # measured at the finest dt: relaxation 1.0e-3, 6.6e-4, 9.9e-4; dense gas 2.9e-4, 3.4e-4,
+    # 3.0e-5
+    assert max(errs[1].values()) < 2e-3, errs

@@ -37,8 +37,8 @@ from .explicit import simulate_explicit
 from .params import TABLE_II, Parameters
 from .scene import Scene
 
-__all__ = ["SCENES", "QUICK", "EVENT_BANDS", "default_band", "scaled_errors", "compare_events",
-           "regime_changes", "convergence_study", "convergence_table", "ConvergenceStudy",
+__all__ = ["SCENES", "QUICK", "EVENT_BANDS", "default_band", "ida_origin_band", "scaled_errors",
+           "compare_events", "regime_changes", "convergence_study", "convergence_table", "ConvergenceStudy",
            "observed_order", "format_table", "main"]
 
 QUANTITIES = ("e", "T", "sigma", "tau")
@@ -58,7 +58,8 @@ def _scenes() -> dict[str, Scene]:
 
 
 #: the scenes of issue 4: together they visit all four regimes and every transition the
-#: explicit scheme logs, except force_chains_form
+#: explicit scheme logs, except origin, force_chains_form and dense_gas_compacts (those are
+#: cross-checked in tests/test_explicit.py, "contacts re-form")
 SCENES = _scenes()
 
 #: a quicker version of each: (t_end [s], dts [s], IDA reference rtol). Each t_end still holds
@@ -146,6 +147,12 @@ def _default_grid(t_end: float, dts) -> np.ndarray:
     return grid
 
 
+def ida_origin_band(critical_band: float, origin_band: float = 1e-9) -> float:
+    """The origin band IDA actually uses with these bands (``System``: max(origin_band,
+    min(critical_band, 1e-6))); the explicit scheme is given the same one."""
+    return max(float(origin_band), min(float(critical_band), 1e-6))
+
+
 def default_band(rtol_ref: float) -> float:
     """The critical band IDA uses by default at rtol_ref: max(1e-9, rtol_ref)."""
     return max(1e-9, float(rtol_ref))
@@ -203,7 +210,8 @@ def convergence_study(scene: Scene, dts, rtol_ref: float = 1e-10, t_eval=None,
     rows, results = [], []
     for d in dts:
         t0 = time.perf_counter()
-        res = simulate_explicit(scene, d, params=p, t_eval=grid, critical_band=band)
+        res = simulate_explicit(scene, d, params=p, t_eval=grid, critical_band=band,
+                                origin_band=ida_origin_band(band))
         wall = time.perf_counter() - t0
         results.append(res)
         errs = scaled_errors(res, ref, scene, quantities)

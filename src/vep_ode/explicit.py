@@ -26,12 +26,20 @@ first order. docs/model.md, "The explicit reference scheme", gives the reasons:
   visco-elastic from the same state. Near lambda = 0 the two responses agree to first order, so
   no location is needed;
 - crossings: a step that crosses f = 0 (visco-elastic), G1 = 0 or the origin (plastic),
-  sigma_q = 0 (critical) or e = e_c (collisional) is shortened to the crossing, found by linear
-  interpolation of that function over the step. The state is then put exactly on the boundary
-  (tau_q onto the locus; onto the critical state line by moving e under constant pressure and
-  sigma_q under constant volume, also when the state yields inside the critical band), and the
-  rest of the step is taken in the new regime. An event is logged at the time the first step in
-  the new regime starts;
+  sigma_q = origin_band sigma0 (critical) or e = e_c (collisional) is shortened to the
+  crossing, found by linear interpolation of that function over the step. The state is then
+  put exactly on the boundary (tau_q onto the locus; onto the critical state line by moving e
+  under constant pressure and sigma_q under constant volume, also when the state yields inside
+  the critical band), and the rest of the step is taken in the new regime. An event is logged
+  at the time the first step in the new regime starts;
+- regime transitions at the origin (the DAE's rules, docs/model.md "Events and transitions"):
+  force chains that vanish (origin, force_chains_vanish, under constant pressure) release their
+  elastic strain, (1 + e) -> (1 + e) exp(eps_v(sigma_q, tau_q)), and the gas keeps the void ratio
+  so reached, also below e_c. Contacts re-form from a gas, always into the visco-elastic regime,
+  when e falls through e_c (force_chains_form) or when a gas denser than e_c has stopped
+  dilating, v_dot >= -DENSE_GAS_EPS |gamma_dot| at the start of a step (dense_gas_compacts); the
+  state starts at sigma_q = origin_band sigma0, tau_q = 0, with the skeleton compacted by the
+  elastic strain from the origin to there;
 - temperature: Eq. 35 is stepped forward in sqrt(T), whose rate T_dot / (2 sqrt T) stays finite
   at T = 0. A step that would drive sqrt(T) below zero is an instability and raises;
 - stability: the scheme is explicit in e and T. dt must stay below about 9.6e-5 s in the
@@ -41,7 +49,8 @@ first order. docs/model.md, "The explicit reference scheme", gives the reasons:
 
 The scheme shares the physics functions (elasticity, plasticity, kinetic) with the DAE path and
 nothing else. The regime logic below was written from the paper's Section 3 and Figure 4, not
-taken from ``vep_ode.system``. The code is plain Python: it loops over steps and calls the physics
+taken from ``vep_ode.system``; it follows the DAE's transition rules at the origin and imports
+their one constant, ``DENSE_GAS_EPS``. The code is plain Python: it loops over steps and calls the physics
 functions on floats. A numba kernel would need its own copy of the physics, and this reference
 must not have one.
 """
@@ -55,7 +64,7 @@ import numpy as np
 import pandas as pd
 
 from . import kinetic as kt
-from .elasticity import elastic_stiffness
+from .elasticity import elastic_stiffness, elastic_volumetric_strain
 from .errors import SolverError
 from .params import TABLE_II, Parameters
 from .plasticity import (
@@ -71,6 +80,7 @@ from .plasticity import (
     yield_strength,
 )
 from .result import UNITS, Result
+from .system import DENSE_GAS_EPS
 
 __all__ = ["simulate_explicit", "step_times", "stability_limit", "REGIMES"]
 
@@ -207,6 +217,7 @@ class _Scheme:
         self.cp = scene.control == "constant_pressure"
         self.rate = scene.shear_rate_program
         self.sigma_prog = scene.sigma_program
+        self.kinks = frozenset(float(k) for k in scene.kinks)
         eff = scene.effects
         self.qs = eff.elasticity
         self.plastic = eff.plasticity and eff.elasticity
@@ -225,7 +236,9 @@ class _Scheme:
         tr = _Trial()
         tr.t1 = t1
         tr.h = h = t1 - st.t
-        tr.gd = gd = self.rate.value(t1)
+        # the shear rate over the step: at a kink t1, the left limit (a step of a piecewise
+        # constant rate at t1 acts from t1 on, not already over the step that ends there)
+        tr.gd = gd = self.rate.value(st.t + (1.0 - 1e-9) * h if t1 in self.kinks else t1)
         sq, tq, e, sg = st.sq, st.tq, st.e, st.sign
         T = st.s * st.s
         # step 2: the quasi-static row 1 (a11, a12), and row 2 where tau_q is not on the locus
@@ -337,10 +350,15 @@ class _Scheme:
                 if best is None or theta < best[0]:
                     best = (theta, "force_chains_vanish", COLL)
         elif regime == COLL and self.cp and self.qs:
+            # contacts re-form, always into the visco-elastic regime: a gas denser than e_c
+            # that has stopped dilating (v_dot, the rate from the state at t, at or above
+            # -DENSE_GAS_EPS |gamma_dot|: decided at the start of the step), or a gas that
+            # compacts through e_c within the step
             e_c = self.p.e_c
-            if tr.e1 < e_c and tr.e1 < st.e:  # compaction through (or below) e_c
-                theta = (st.e - e_c) / (st.e - tr.e1) if st.e > e_c else 0.0
-                best = (theta, "force_chains_form", CR)
+            if st.e < e_c and tr.v >= -DENSE_GAS_EPS * abs(tr.gd):
+                best = (0.0, "dense_gas_compacts", VE)
+            elif st.e >= e_c > tr.e1:
+                best = ((st.e - e_c) / (st.e - tr.e1), "force_chains_form", VE)
         return best
 
     def accept(self, st: _State, regime: str, tr: _Trial):
@@ -378,12 +396,29 @@ class _Scheme:
                 to = self.onto_critical_line(st)
         elif cause in ("critical_state_below", "critical_state_above"):
             to = self.onto_critical_line(st)
-        elif cause == "force_chains_form":
+        elif cause in ("force_chains_form", "dense_gas_compacts"):
+            # contacts re-form at the origin band (D^e vanishes at the origin), tau_q = 0, and
+            # the skeleton compacts by the elastic strain from the origin to there
             st.sign = 1.0 if st.gd >= 0 else -1.0
+            st.sq, st.tq = self.origin, 0.0
+            if self.cp:
+                st.e = (1.0 + st.e) * math.exp(
+                    -float(elastic_volumetric_strain(st.sq, 0.0, p))) - 1.0
+                st.q = st.sq - st.sig
+                st.sc = st.sig - st.sq
+            st.f = float(yield_function(st.sq, st.tq, p))
+            st.G1 = st.sq / p.K - float(f0(st.e, p))
+            return to
         if to == COLL:
+            if self.cp and st.sq > 0.0:
+                # the vanishing force chains release their elastic strain: the gas keeps the
+                # void ratio reached (also below e_c), dilated by it
+                st.e = (1.0 + st.e) * math.exp(
+                    float(elastic_volumetric_strain(st.sq, st.tq, p))) - 1.0
             st.sq = st.tq = 0.0
             if self.cp:
                 st.q = -st.sig
+                st.sc = st.sig
         st.f = 0.0
         st.G1 = st.sq / p.K - float(f0(st.e, p))
         return to
