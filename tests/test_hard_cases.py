@@ -521,3 +521,20 @@ def test_dense_gas_reforms_contacts_and_reaches_the_critical_steady_state():
         fin = r.frame.iloc[-1]
         assert fin.e == pytest.approx(s.e, abs=1e-9)
         assert fin.sigma_q == pytest.approx(s.sigma_q, rel=1e-6)
+
+
+def test_unloading_at_the_tightest_tolerances():
+    # S7 (found by the work-precision benchmark): at rtol = atol = 1e-12 round-off fired
+    # "yield" at the instant of the unloading (lambda ~ 0 there) and the run went back to the
+    # critical regime without reversing tau_q (tau = +17.7 kPa at t = 1 s instead of -19.4 kPa).
+    # The unloaded state now starts UNLOAD_MARGIN (1e-9) inside the locus
+    sc = v.Scene.from_steady(50e3, 2000.0, -2000.0, t_end=1.0)
+    ref = v.simulate(sc, rtol=1e-10)
+    seq = ["critical", "visco-elastic", "visco-elasto-plastic", "critical"]
+    assert ref.regime_sequence == seq
+    for rtol, atol in ((1e-12, 1e-12), (1e-11, None)):
+        r = v.simulate(sc, rtol=rtol, atol=atol)
+        assert r.regime_sequence == seq, (rtol, atol)
+        assert r.events.t.tolist() == pytest.approx(ref.events.t.tolist(), abs=1e-6)
+        assert r.frame.tau.iloc[-1] == pytest.approx(ref.frame.tau.iloc[-1], rel=1e-8)
+        assert ref.frame.tau.iloc[-1] < 0

@@ -50,6 +50,8 @@ VE, VEP, CR, COLL = 0, 1, 2, 3
 DILUTE_F4 = 1e-3
 #: e - e_s below which a constant-pressure run stops (see "shear_rigidity_limit")
 E_S_MARGIN = 1e-9
+#: relative distance inside the yield locus at which an unloaded state starts (see project)
+UNLOAD_MARGIN = 1e-9
 #: a gas denser than e_c re-forms its contacts once its dilation rate falls below this fraction
 #: of the shear rate (see "dense_gas_compacts")
 DENSE_GAS_EPS = 1e-6
@@ -658,6 +660,16 @@ class System:
         if self.qs and mode.regime == CR and not self.cp:
             # constant volume: sigma_q onto the critical state line of the fixed e
             y[self.idx["sq"]] = p.K * _f0(self.e_fixed, p)
+        if self.qs and mode.regime == VE and self.plastic:
+            # unloading leaves the locus with f = 0 and the plastic multiplier ~ 0 (it changes
+            # sign there): at tight tolerances round-off then fired "yield" at the same instant
+            # and its lambda > 0 test was noise (the run returned to the critical regime without
+            # reversing tau_q). The elastic state starts UNLOAD_MARGIN inside the locus instead
+            i_tq = self.idx["tq"]
+            sig_u, tau_u = self.stresses(t, y)
+            ty = float(yield_strength(sig_u, p)) if sig_u > 0.0 else 0.0
+            if ty > 0.0 and abs(abs(tau_u) - ty) <= UNLOAD_MARGIN * ty:
+                y[i_tq] = math.copysign(ty * (1.0 - UNLOAD_MARGIN), tau_u)
         if self.qs and mode.regime == VE:
             # the elastic stiffness vanishes at the origin of the locus (D^e ~ sigma_q^n): force
             # chains re-formed from a gas start from the origin band, not from sigma_q = 0, and
