@@ -625,8 +625,8 @@ class System:
                 # open, KC-4). The open configuration relaxes (time constant rho d f4 sqrt(T) /
                 # D11, tiny) to sigma_c = sqrt(T) X(v_closed), where v_dot is the closed
                 # configuration's: start there if that argument is positive, else at X = 0
-                _yc, vc = self.solve_algebraic(Mode(reg, False, mode.sign), t, y)
-                v = vc if cf.f1 * s + d * cf.f4 * vc > 0.0 else -cf.f1 * s / (d * cf.f4)
+                vc, _s, x_closed = self._closed_bracket(mode, t, y)
+                v = vc if x_closed > 0.0 else -cf.f1 * s / (d * cf.f4)
             y[ix["sq"]] = -s * (rho * cf.f1 * s + rho * d * cf.f4 * v)
             floor = self.origin_band * self.sigma_scale
             if s > 0.0 and sref + y[ix["sq"]] < floor:
@@ -693,8 +693,6 @@ class System:
                 iu = self.idx["u"]
                 released = elastic_volumetric_strain(sig0, tau0, p)
                 y[iu] = (1.0 + p.e_c + y[iu]) * math.exp(released) - 1.0 - p.e_c
-                y[self.idx["sq"]] = -self.sigma_prog.value(t)
-                y[self.idx["tq"]] = 0.0
             # force chains vanish on the critical state line at sigma_q = origin_band sigma0,
             # which puts e a distance origin_band sigma0 (1 + e_c)^2 / (K a) below e_c: snap it
             # onto e_c (else a gas that compacts at once would never cross e_c). A gas entered
@@ -749,12 +747,19 @@ class System:
         sc_open = -yo[ix["sq"]]  # sigma_c = sigma - sigma_q
         if sc_open > 1e-12 * self.sigma_scale:
             return True
-        yc, vc = self.solve_algebraic(Mode(mode.regime, False, mode.sign), t, y)
-        e = self.void_ratio(yc)
         # (at a restart any positive argument opens it; at sigma_c_zero the bracket stays open
         # only if sqrt(T) X > 1e-12 sigma0, so a closed mode can start with 0 < sigma_c-to-be
         # <= 1e-12 sigma0, which it then never carries: harmless, docs/model.md)
-        return self.bracket(e, yc[ix["s"]], vc, self.coeffs(e)) > 0
+        return self._closed_bracket(mode, t, y)[2] > 0
+
+    def _closed_bracket(self, mode: Mode, t, y):
+        """(v_dot, sqrt(T), X) of the mode's closed configuration (sigma_q_dot = sigma_dot) at
+        (t, y), X = rho_p f1 sqrt(T) + rho_p d f4 v_dot the bracket's argument there: the
+        open configuration relaxes to sigma_c = sqrt(T) X (docs/model.md, "The bracket")."""
+        yc, vc = self.solve_algebraic(Mode(mode.regime, False, mode.sign), t, y)
+        e = self.void_ratio(yc)
+        s = yc[self.idx["s"]]
+        return vc, s, self.bracket(e, s, vc, self.coeffs(e))
 
     def transition(self, mode: Mode, cause: str, t, y) -> Mode:
         """The mode after the event ``cause`` (Figure 4's allowed transitions)."""
@@ -800,12 +805,11 @@ class System:
             # attractor and the bracket stays open (KC-4: closing it anyway left a positive
             # argument behind that sigma_c_positive, a sign change, could never detect)
             closed = Mode(mode.regime, False, mode.sign)
-            yc, vc = self.solve_algebraic(closed, t, y)
-            ec = self.void_ratio(yc)
-            sc_ = yc[self.idx["s"]]
-            # (sigma_c that the open configuration would settle to, against the same threshold
-            # as _bracket_opens: at T ~ 0 both configurations are sigma_c ~ 0 and closing wins)
-            if sc_ * self.bracket(ec, sc_, vc, self.coeffs(ec)) > 1e-12 * self.sigma_scale:
+            _vc, s_c, x_closed = self._closed_bracket(mode, t, y)
+            # (sigma_c that the open configuration would settle to, against the threshold of
+            # _bracket_opens' first test: at T ~ 0 both configurations are sigma_c ~ 0 and
+            # closing wins)
+            if s_c * x_closed > 1e-12 * self.sigma_scale:
                 return self.settle(Mode(mode.regime, True, mode.sign), t, y, check_bracket=False)
             return self.settle(closed, t, y, check_bracket=False)
         elif cause == "sigma_c_positive":
