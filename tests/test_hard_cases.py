@@ -260,14 +260,21 @@ def test_on_failure_return_gives_the_partial_result():
     assert f.e.is_monotonic_increasing and set(f.regime) <= set(REGIMES)
 
 
-def test_integrator_failure_is_reported_the_same_way():
-    # an integrator failure (not a model limit) carries the same information: IDA's own
-    # difference-quotient Jacobian stalls on KC-1 (below), and the step budget stops it
+@pytest.fixture(scope="module")
+def kc1_stall():
+    """KC-1 run with IDA's own difference-quotient Jacobian and a 3000-step budget: (system,
+    y0, mode, the SolverError it stops with). Shared: the stalled run is the slow part."""
     system, y0, mode = build_system(KC1, critical_band=RTOL)
     with pytest.raises(v.SolverError) as info:
         ida.integrate(system, y0, mode, 0.0, KC1.t_end, rtol=RTOL, jacobian="ida",
                       max_steps=3000)
-    err = info.value
+    return system, y0, mode, info.value
+
+
+def test_integrator_failure_is_reported_the_same_way(kc1_stall):
+    # an integrator failure (not a model limit) carries the same information: IDA's own
+    # difference-quotient Jacobian stalls on KC-1 (below), and the step budget stops it
+    err = kc1_stall[3]
     assert not err.out_of_domain and err.status == "step budget"
     assert "max_steps=3000" in err.reason and "collapsed" in err.reason
     assert err.regime in REGIMES and 0 < err.t <= KC1.t_end
@@ -420,12 +427,8 @@ def test_kc1_plastic_flow_into_the_origin_of_the_locus(scene):
     assert fin.regime == "collisional" and fin.e > P.e_c
 
 
-def test_kc1_mechanism_ida_internal_jacobian_stalls():
-    system, y0, mode = build_system(KC1, critical_band=RTOL)
-    with pytest.raises(v.SolverError) as info:
-        ida.integrate(system, y0, mode, 0.0, KC1.t_end, rtol=RTOL, jacobian="ida",
-                      max_steps=3000)
-    err = info.value
+def test_kc1_mechanism_ida_internal_jacobian_stalls(kc1_stall):
+    system, y0, mode, err = kc1_stall
     sig = err.state["sq"] + KC1.sigma0
     assert err.regime == "visco-elasto-plastic" and 0 < sig < 1e-5 * KC1.sigma0
     raw = ida.integrate(system, y0, mode, 0.0, KC1.t_end, rtol=RTOL, jacobian="dq")
