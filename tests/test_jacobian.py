@@ -410,44 +410,17 @@ def test_near_the_origin_of_the_locus():
 
 
 # -- end to end: IDA with the analytic Jacobian -------------------------------------------------
-def _use_analytic_jacobian(monkeypatch):
-    """Give every IDA segment jacfn=analytic_jacobian(system, mode) (ida.py is not wired yet):
-    the system and mode are recovered from the residual closure. Returns the call counter."""
-    registry = {}
-    calls = {"jac": 0}
-    orig_residual, orig_ida = System.residual, ida.IDA
-
-    def residual(self, mode):
-        f = orig_residual(self, mode)
-        registry[f] = (self, mode)
-        return f
-
-    def IDA(resfn, **opts):
-        jac = analytic_jacobian(*registry[resfn])
-
-        def jacfn(t, y, yp, res, cj, JJ):
-            calls["jac"] += 1
-            jac(t, y, yp, res, cj, JJ)
-
-        opts["jacfn"] = jacfn
-        return orig_ida(resfn, **opts)
-
-    monkeypatch.setattr(System, "residual", residual)
-    monkeypatch.setattr(ida, "IDA", IDA)
-    return calls
-
-
 @pytest.mark.parametrize("name", list(SCENES))
-def test_ida_with_the_analytic_jacobian_gives_the_same_solution(monkeypatch, name):
-    """Same regime changes and the same solution to the integration tolerance as the default
-    Jacobian, on the four scenes of the cross-check (every regime and transition)."""
+def test_ida_with_the_analytic_jacobian_gives_the_same_solution(name):
+    """Same regime changes and the same solution to the integration tolerance as with the
+    domain-safe difference-quotient Jacobian, on the four scenes of the cross-check (every
+    regime and transition)."""
     te = QUICK[name][0]
     sc = SCENES[name].replace(t_end=te)
     grid = np.linspace(0.0, te, 201)
-    ref = v.simulate(sc, rtol=1e-6, t_eval=grid)
-    calls = _use_analytic_jacobian(monkeypatch)
-    res = v.simulate(sc, rtol=1e-6, t_eval=grid)
-    assert calls["jac"] > 0 and res.complete
+    ref = v.simulate(sc, rtol=1e-6, t_eval=grid, jacobian="dq")
+    res = v.simulate(sc, rtol=1e-6, t_eval=grid, jacobian="analytic")
+    assert res.stats["jacobian_evaluations"] > 0 and res.complete
     assert compare_events(res, ref)["same_sequence"]
     err = scaled_errors(res, ref, sc)
     assert max(err.values()) < 1e-4, err
@@ -459,12 +432,11 @@ RAMP_20GPA = v.Scene(sigma0=50e3, e0=0.66, final_shear_rate=100.0, t_end=10.0,
                      sigma=v.PiecewiseLinear([0.0, 1.0, 10.0], [50e3, 50e3, 2e10]))
 
 
-def test_compaction_close_to_e_s_is_resolved_with_the_analytic_jacobian(monkeypatch):
+def test_compaction_close_to_e_s_is_resolved_with_the_analytic_jacobian():
     """With the exact Jacobian the corrector converges within 4e-8 of e_s at rtol 1e-6 (the
     difference-quotient Jacobian fails there), and the end state agrees with rtol 1e-8."""
-    _use_analytic_jacobian(monkeypatch)
-    f = v.simulate(RAMP_20GPA, rtol=1e-6).frame
-    tight = v.simulate(RAMP_20GPA, rtol=1e-8).frame
+    f = v.simulate(RAMP_20GPA, rtol=1e-6, jacobian="analytic").frame
+    tight = v.simulate(RAMP_20GPA, rtol=1e-8, jacobian="analytic").frame
     gap, gap_tight = f.e.iloc[-1] - P.e_s, tight.e.iloc[-1] - P.e_s
     assert (f.e > P.e_s).all() and 0 < gap < 1e-7
     assert gap == pytest.approx(gap_tight, rel=1e-4)

@@ -11,7 +11,7 @@ import numpy as np
 from .params import Parameters
 
 __all__ = ["gibbs_energy", "elastic_energy", "p0_squared", "elastic_stiffness",
-           "elastic_compliance", "elastic_volumetric_strain"]
+           "elastic_compliance", "elastic_volumetric_strain", "scalar_stiffness"]
 
 
 def _c_prime(p: Parameters) -> float:
@@ -75,6 +75,29 @@ def elastic_stiffness(sigma_q, tau_q, p: Parameters):
     d12 = pref * (n * sigma_q * tau_q)
     d22 = pref * (s - n * sigma_q * sigma_q) / cp
     return d11, d12, d22
+
+
+def scalar_stiffness(p: Parameters):
+    """Fast scalar forms of ``elastic_stiffness`` and ``elastic_compliance`` for one parameter
+    set: (stiffness(sigma_q, tau_q), compliance(sigma_q, tau_q)), floats in and out, equal to
+    the array functions to round-off (tests/test_elasticity.py)."""
+    n = float(p.n)
+    cp = float(_c_prime(p))
+    kpa = float(p.k_bar * p.p_a ** (1.0 - n))
+    pw = 0.5 * n - 1.0
+
+    def stiffness(sigma_q: float, tau_q: float) -> tuple[float, float, float]:
+        s = sigma_q * sigma_q + cp * tau_q * tau_q
+        pref = kpa * s**pw
+        return (pref * (s - n * cp * tau_q * tau_q), pref * (n * sigma_q * tau_q),
+                pref * (s - n * sigma_q * sigma_q) / cp)
+
+    def compliance(sigma_q: float, tau_q: float) -> tuple[float, float, float]:
+        d11, d12, d22 = stiffness(sigma_q, tau_q)
+        det = d11 * d22 - d12 * d12
+        return d22 / det, -d12 / det, d11 / det
+
+    return stiffness, compliance
 
 
 def elastic_compliance(sigma_q, tau_q, p: Parameters):

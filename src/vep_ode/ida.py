@@ -9,6 +9,7 @@ an instance across segments can stop at stale roots).
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -61,13 +62,71 @@ def segment_setup(system, rtol, atol, stops, t0, t_end):
     return atol_vec, bounds
 
 
+class _BudgetExhausted(Exception):
+    """Raised from inside the residual when the run's step budget is used up."""
+
+
+class _StepCounter:
+    """The residual handed to IDA, counting IDA's internal steps from the times it is called
+    at (scikit-sundae 1.2 returns no step counter).
+
+    Every residual call of one step attempt is at the attempt's new time t_n + h (Newton
+    iterations, and a retry with a fresh Jacobian, keep t); a new attempt starts at a new
+    time. An attempt that failed (error test or convergence) is retried from t_n with a
+    smaller step, i.e. at an earlier time than the failed one; an accepted step is followed by
+    one at a later time. So accepted steps = attempts - (times the call time went backwards),
+    the last attempt of a solve being accepted unless the solve failed.
+    ``tests/test_ida_driver.py`` checks the count against IDA stepped one step at a time."""
+
+    __slots__ = ("res", "attempts", "backs", "t_last", "budget", "y_last")
+
+    def __init__(self, res, budget):
+        self.res = res
+        self.attempts = 0
+        self.backs = 0
+        self.t_last = -math.inf
+        self.budget = budget
+        self.y_last = None
+
+    def __call__(self, t, y, yp, rr):
+        if t != self.t_last:
+            if t < self.t_last:
+                self.backs += 1
+            elif self.attempts - self.backs >= self.budget:
+                # a new step after `budget` accepted ones: the budget is used up
+                self.y_last = np.array(y)
+                raise _BudgetExhausted(self.t_last)
+            self.attempts += 1
+            self.t_last = t
+        self.res(t, y, yp, rr)
+
+    def accepted(self, failed: bool) -> int:
+        return self.attempts - self.backs - (1 if failed and self.attempts else 0)
+
+
+def first_step(system, y, yp, rtol, atol_seg, t, t_stop) -> float:
+    """IDA's own first-step estimate (ida.c: 0.001 of the distance to tout, cut so that the
+    weighted RMS norm of h y' is at most 1/2), with the distance capped at 10 s: on long
+    segments (t_end = 1e5 s) from a state at rest IDA would otherwise take a 100 s first step."""
+    h = 1e-3 * min(t_stop - t, 10.0)
+    ewt = 1.0 / (rtol * np.abs(y) + atol_seg)
+    ypnorm = math.sqrt(float(np.mean((np.asarray(yp) * ewt) ** 2)))
+    if ypnorm > 0.5 / h:
+        h = 0.5 / ypnorm
+    return h
+
+
 def integrate(system, y0, mode, t0: float, t_end: float, *, t_eval=None, stops=(), rtol=1e-6,
               atol=None, max_step=0.0, max_events=10000, linsolver="dense",
               jacobian="analytic", max_steps=200_000) -> RawSolution:
     """Integrate ``system`` from (t0, y0) in ``mode`` to ``t_end``.
 
+    Each segment (one mode, up to a root of its events or a stop time) is one call of IDA's
+    ``solve``, so that IDA's stepping and its interpolation at the output times run inside
+    SUNDIALS, with Python entered only for the residual, the Jacobian and the events.
+
     Output rows keep IDA's differential unknowns and put the algebraic ones back on the mode's
-    constraints (``system.consistent``): interpolated rows (``t_eval``, root times) would
+    constraints (``system.restore``): interpolated rows (``t_eval``, root times) would
     otherwise carry the interpolant's small violation of f = 0, G1 = 0 and the stress balance.
 
     ``atol`` is dimensionless (multiplied by the system's natural scale of each unknown) or an
@@ -93,22 +152,25 @@ def integrate(system, y0, mode, t0: float, t_end: float, *, t_eval=None, stops=(
     k_out = 0
     if t_out is None:
         sol.add(t, y, yp, mode)
-    else:
-        while k_out < len(t_out) and t_out[k_out] <= t:
-            sol.add(t_out[k_out], y, yp, mode)
-            k_out += 1
     n_events_here = 0
     last_event_t = None
     while t < t_end:
         t_stop = next(b for b in bounds if b > t)
-        res = system.residual(mode)
+        # output times within round-off of the segment's start take its state (IDA refuses a
+        # first output time that close)
+        t_near = t + 1e-13 * max(1.0, abs(t))
+        while t_out is not None and k_out < len(t_out) and t_out[k_out] <= t_near:
+            sol.add(t_out[k_out], y, yp, mode)
+            k_out += 1
         evfn, specs = system.events_function(mode)
         atol_seg = atol_vec.copy()
         for i in system.error_exempt(mode):
             atol_seg[i] = 1e6 * system.scales[i]
+        counter = _StepCounter(system.residual(mode), max_steps - sol.steps)
         opts = dict(rtol=rtol, atol=atol_seg, algebraic_idx=system.algebraic_indices(mode) or None,
                     linsolver=linsolver, max_step=max_step, calc_initcond=None,
-                    max_num_steps=100000)
+                    max_num_steps=100000,
+                    first_step=first_step(system, y, yp, rtol, atol_seg, t, t_stop))
         if specs:
             opts.update(eventsfn=evfn, num_events=len(specs))
         jacfn = system.jacobian(mode, jacobian)
@@ -117,64 +179,56 @@ def integrate(system, y0, mode, t0: float, t_end: float, *, t_eval=None, stops=(
         # No IDA inequality constraint on sqrt(T): scikit-sundae 1.2 allocates the constraint
         # vector without zeroing it (entries not given carry garbage constraints) and accepts no
         # "unconstrained" type; sqrt(T) = 0 is repelling in the model itself (docs/model.md).
-        solver = IDA(res, **opts)
+        solver = IDA(counter, **opts)
         sol.segments += 1
-        r0 = solver.init_step(t, y, yp)
-        if not r0.success:
-            raise SolverError(t, mode.name, _state_dict(system, t, y), r0.status,
-                              f"initialisation failed: {r0.message}", partial=sol)
-        fired = None
-        # In one-step mode tout only sets IDA's first-step estimate (1e-3 of the distance, cut
-        # where ||h y'|| is large): on long segments (t_end = 1e5 s) from a state at rest that
-        # would be a 100 s first step, so the distance is capped at 10 s
-        t_toward = min(t_stop, t + 10.0)
-        t_last = t
-        while True:
-            r = solver.step(t_toward, "onestep", t_stop)
-            if r.status < 0:
-                sol.nfev += r.nfev
-                sol.njev += r.njev
-                sol.complete = False
-                sol.wall_time = time.perf_counter() - wall0
-                # a failure next to a known singularity gets the system's hint; it stays an
-                # integrator failure (IDA's status), not an explained stop
-                hint = system.explain_failure(r.t, r.y, rtol * np.abs(r.y) + atol_seg)
-                msg = r.message if hint is None else f"{r.message} [{hint}]"
-                raise SolverError(float(r.t), mode.name, _state_dict(system, r.t, r.y), r.status,
-                                  msg, partial=sol)
-            sol.steps += 1
-            tn = float(r.t)
-            if sol.steps >= max_steps and tn < t_stop and r.status != 2:
-                sol.nfev += r.nfev
-                sol.njev += r.njev
-                sol.complete = False
-                sol.wall_time = time.perf_counter() - wall0
-                h = tn - t_last
-                raise SolverError(tn, mode.name, _state_dict(system, tn, r.y), "step budget",
-                                  f"max_steps={max_steps} internal steps used up before "
-                                  f"t_end={t_end:g} s (last step {h:.3g} s): the step size "
-                                  "collapsed or the run needs a larger budget", partial=sol)
-            if t_out is not None:
-                while k_out < len(t_out) and t_out[k_out] <= tn:
-                    tk = t_out[k_out]
-                    rk = r if tk == tn else solver.step(float(tk), "normal", None)
-                    sol.add(tk, *system.restore(mode, tk, rk.y, rk.yp), mode)
-                    k_out += 1
-            if r.status == 2:
-                info = r.i_events[-1]
-                fired = [specs[i].name for i in range(len(specs)) if info[i] != 0]
-                if t_out is None:
-                    sol.add(tn, *system.restore(mode, tn, r.y, r.yp), mode)
-                break
-            if t_out is None:
-                sol.add(tn, *system.restore(mode, tn, r.y, r.yp), mode)
-            if r.status == 1 or tn >= t_stop:
-                break
-            t_last = tn
+        if t_out is None:
+            tspan = np.array([t, t_stop])
+        else:
+            k_end = int(np.searchsorted(t_out, t_stop * (1.0 - 1e-15), side="left"))
+            tspan = np.concatenate(([t], t_out[k_out:k_end], [t_stop]))
+        try:
+            r = solver.solve(tspan, y, yp)
+        except _BudgetExhausted:
+            sol.steps += counter.accepted(failed=False)
+            sol.complete = False
+            sol.wall_time = time.perf_counter() - wall0
+            tb = counter.t_last
+            raise SolverError(tb, mode.name, _state_dict(system, tb, counter.y_last),
+                              "step budget",
+                              f"max_steps={max_steps} internal steps used up before "
+                              f"t_end={t_end:g} s (at t = {tb:.9g} s): the step size "
+                              "collapsed or the run needs a larger budget", partial=sol) from None
+        failed = r.status < 0
+        sol.steps += counter.accepted(failed)
         sol.nfev += r.nfev
         sol.njev += r.njev
-        t, y, yp_hint = tn, np.array(r.y), np.array(r.yp)
-        if fired is not None:
+        ts, ys, yps = r.t, r.y, r.yp
+        if failed:
+            sol.complete = False
+            sol.wall_time = time.perf_counter() - wall0
+            tf, yf = float(ts[-1]), ys[-1]
+            # a failure next to a known singularity gets the system's hint; it stays an
+            # integrator failure (IDA's status), not an explained stop
+            hint = system.explain_failure(tf, yf, rtol * np.abs(yf) + atol_seg)
+            msg = r.message if hint is None else f"{r.message} [{hint}]"
+            raise SolverError(tf, mode.name, _state_dict(system, tf, yf), r.status, msg,
+                              partial=sol)
+        tn = float(ts[-1])
+        rooted = r.status == 2
+        # output rows: every internal step (t_eval None) or the output times reached
+        for j in range(1, len(ts)):
+            tj = float(ts[j])
+            if t_out is None:
+                sol.add(tj, *system.restore(mode, tj, ys[j], yps[j]), mode)
+            elif k_out < len(t_out) and t_out[k_out] <= tj:
+                if j == len(ts) - 1 and rooted and t_out[k_out] < tj:
+                    break  # (the root row is not an output time)
+                sol.add(t_out[k_out], *system.restore(mode, tj, ys[j], yps[j]), mode)
+                k_out += 1
+        t, y, yp_hint = tn, np.array(ys[-1]), np.array(yps[-1])
+        if rooted:
+            info = r.i_events[-1]
+            fired = [specs[i].name for i in range(len(specs)) if info[i] != 0]
             cause = fired[0]
             try:
                 new = system.transition(mode, cause, t, y)
@@ -199,7 +253,7 @@ def integrate(system, y0, mode, t0: float, t_end: float, *, t_eval=None, stops=(
             mode = new
             y = y_new
         y, yp = system.restore(mode, t, y, yp_hint)
-        if fired is not None and t_out is None:
+        if rooted and t_out is None:
             sol.add(t, y, yp, mode)
     if t_out is not None and k_out < len(t_out):
         # output times at t_end exactly (float round-off)

@@ -7,6 +7,8 @@ accept floats or numpy arrays; 2x2 matrices are returned as entry tuples (A11, A
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .elasticity import elastic_compliance, elastic_stiffness
@@ -16,7 +18,7 @@ __all__ = [
     "yield_function", "yield_gradient", "yield_strength", "f0", "df0_de", "G1",
     "flow_direction", "plastic_multiplier", "elastoplastic_rate", "elastoplastic_stiffness",
     "critical_volumetric_stiffness", "critical_stiffness", "critical_plastic_multiplier",
-    "critical_state_void_ratio",
+    "critical_state_void_ratio", "scalar_locus",
 ]
 
 
@@ -86,6 +88,44 @@ def yield_normal_on_locus(sigma_q, tau_sign, p: Parameters):
     n_s = _where(lin, -p.tan_phi, -np.cos(xs))
     n_t = _where(lin, 1.0, 1.5 * p.beta ** (2.0 / 3.0) * np.sin(xs) ** (1.0 / 3.0)) * tau_sign
     return n_s, n_t
+
+
+def scalar_locus(p: Parameters):
+    """Fast scalar forms of ``yield_strength``, ``yield_normal_on_locus`` and ``yield_function``
+    for one parameter set: (strength(sigma_q), normal(sigma_q, sign), f(sigma_q, tau_q)), floats
+    in and out, equal to the array functions to round-off (tests/test_plasticity.py).
+
+    The solvers call these at every residual, event and output evaluation; the array forms
+    pay for ``isinstance`` dispatch and numpy scalars on every call."""
+    ss, sq0 = float(p.sigma_q_star), float(p.sigma_q0)
+    x0 = sq0 / ss
+    beta = float(p.beta)
+    c_n = 1.5 * beta ** (2.0 / 3.0)
+    tan_phi, tau_bar = float(p.tan_phi), float(p.tau_bar_q)
+    sin, cos = math.sin, math.cos
+
+    def strength(sigma_q: float) -> float:
+        if sigma_q >= sq0:
+            return tau_bar + sigma_q * tan_phi
+        x = sigma_q / ss
+        if x <= 0.0:
+            return 0.0
+        return ss * (sin(x) / beta) ** (2.0 / 3.0)
+
+    def normal(sigma_q: float, tau_sign: float) -> tuple[float, float]:
+        if sigma_q >= sq0:
+            return -tan_phi, tau_sign
+        x = min(max(sigma_q / ss, 0.0), x0)
+        return -cos(x), c_n * sin(x) ** (1.0 / 3.0) * tau_sign
+
+    def f(sigma_q: float, tau_q: float) -> float:
+        at = abs(tau_q)
+        if sigma_q >= sq0:
+            return at - tau_bar - sigma_q * tan_phi
+        x = sigma_q / ss
+        return beta * (at / ss) ** 1.5 * ss - (sin(x) if x >= 0.0 else x) * ss
+
+    return strength, normal, f
 
 
 def f0(e, p: Parameters):

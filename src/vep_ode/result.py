@@ -50,33 +50,35 @@ class Result:
 
 
 def build_result(system, raw, scene=None, params=None, method="ida", complete=True, message=""):
-    t = np.asarray(raw.t)
+    t = np.asarray(raw.t, dtype=float)
     Y = np.asarray(raw.y) if raw.y else np.zeros((0, system.n))
     YP = np.asarray(raw.yp) if raw.yp else np.zeros((0, system.n))
     codes = [(m.regime, m.open) for m in raw.modes]
     cols = system.observe(codes, t, Y, YP)
-    frame = pd.DataFrame({"t": t, **cols})
-    frame.insert(len(frame.columns), "regime",
-                 pd.Categorical([REGIMES[c[0]] for c in codes], categories=list(REGIMES)))
+    names = np.array(REGIMES, dtype=object)
+    frame = pd.DataFrame({"t": t, **cols,
+                          "regime": names[[c[0] for c in codes]] if codes else names[:0]})
     frame["regime"] = frame["regime"].astype(str)
     frame.attrs["units"] = dict(UNITS)
     frame.attrs["effects"] = {n: getattr(system.effects, n) for n in
                               ("elasticity", "plasticity", "collisional")}
-    rows = []
-    for ev in raw.events:
-        ycols = system.observe([(ev["to_mode"].regime, ev["to_mode"].open)], [ev["t"]],
-                               ev["y"][None, :], ev["yp"][None, :])
-        row = {"t": ev["t"], "from_regime": ev["from_mode"].name, "to_regime": ev["to_mode"].name,
-               "cause": ev["cause"], "sigma_c_open": ev["to_mode"].open}
-        row.update({k: float(ycols[k][0]) for k in STATE_COLUMNS})
-        rows.append(row)
-    events = pd.DataFrame(rows, columns=["t", "from_regime", "to_regime", "cause",
-                                         "sigma_c_open", *STATE_COLUMNS])
+    evs = raw.events
+    # the state just after each event, observed in the mode entered (one vectorised call)
+    ecols = system.observe([(ev["to_mode"].regime, ev["to_mode"].open) for ev in evs],
+                           [ev["t"] for ev in evs], [ev["y"] for ev in evs],
+                           [ev["yp"] for ev in evs]) if evs else {}
+    events = pd.DataFrame({
+        "t": np.array([ev["t"] for ev in evs], dtype=float),
+        "from_regime": [ev["from_mode"].name for ev in evs],
+        "to_regime": [ev["to_mode"].name for ev in evs],
+        "cause": [ev["cause"] for ev in evs],
+        "sigma_c_open": np.array([bool(ev["to_mode"].open) for ev in evs], dtype=bool),
+        **{k: (ecols[k] if evs else np.zeros(0)) for k in STATE_COLUMNS}})
     events.attrs["units"] = {k: UNITS.get(k, "-") for k in events.columns}
-    regime_changes = int((events["from_regime"] != events["to_regime"]).sum()) if rows else 0
+    regime_changes = int((events["from_regime"] != events["to_regime"]).sum()) if evs else 0
     stats = dict(method=method, steps=raw.steps, residual_evaluations=raw.nfev,
                  jacobian_evaluations=raw.njev, restarts=max(raw.segments - 1, 0),
-                 events=len(rows), regime_changes=regime_changes, wall_time=raw.wall_time,
+                 events=len(evs), regime_changes=regime_changes, wall_time=raw.wall_time,
                  unknowns=system.n, unknown_names=system.names,
                  effects=tuple(system.effects.names), regimes_built=system.regimes_built())
     return Result(frame=frame, events=events, stats=stats, scene=scene, params=params,

@@ -37,10 +37,10 @@ import numpy as np
 
 from . import kinetic as kt
 from .effects import Effects
-from .elasticity import elastic_compliance, elastic_energy, elastic_stiffness, elastic_volumetric_strain
+from .elasticity import elastic_energy, elastic_volumetric_strain, scalar_stiffness
 from .errors import OutOfDomain
 from .params import Parameters
-from .plasticity import yield_function, yield_normal_on_locus, yield_strength
+from .plasticity import scalar_locus, yield_function
 from .programs import Program
 
 __all__ = ["System", "Mode", "REGIMES", "VE", "VEP", "CR", "COLL"]
@@ -127,6 +127,10 @@ class System:
         self._memo_e, self._memo_cf = None, None
         #: Table I at e, the fast scalar form (kinetic.coefficients_function)
         self._coeff_fn = kt.coefficients_function(p)
+        #: fast scalar forms of the locus and of D^e (plasticity.scalar_locus,
+        #: elasticity.scalar_stiffness)
+        self._strength, self._normal, self._yf = scalar_locus(p)
+        self._stiff, self._compl = scalar_stiffness(p)
         if not self.cp and self.coll:
             self._coeff_cache = self._coeff_fn(e_fixed)
 
@@ -167,12 +171,12 @@ class System:
         p = self.p
         reg = mode.regime
         if reg == VE:
-            d11, d12, d22 = elastic_stiffness(sig, tau, p)
+            d11, d12, d22 = self._stiff(sig, tau)
             return d11, d12 * gd, d12, d22 * gd
         if reg == VEP:
             sg = mode.sign
-            d11, d12, d22 = elastic_stiffness(sig, tau, p)
-            n_s, n_t = yield_normal_on_locus(sig, sg, p)
+            d11, d12, d22 = self._stiff(sig, tau)
+            n_s, n_t = self._normal(sig, sg)
             m_s = p.delta * (sig / p.K - _f0(e, p))
             m_t = sg
             nDm = n_s * (d11 * m_s + d12 * m_t) + n_t * (d12 * m_s + d22 * m_t)
@@ -183,7 +187,7 @@ class System:
             # regime is left at sigma_q = origin_band * sigma0 before e_c, and Newton iterates
             # that step past e_c must not meet f0's kink
             kcr = p.K * p.a / (1.0 + e)
-            n_s, n_t = yield_normal_on_locus(sig, mode.sign, p)
+            n_s, n_t = self._normal(sig, mode.sign)
             return kcr, 0.0, (-(n_s / n_t) * kcr if n_t != 0.0 else 0.0), 0.0
         return 0.0, 0.0, 0.0, 0.0
 
@@ -192,15 +196,15 @@ class System:
         p = self.p
         sg = mode.sign
         if mode.regime == VEP:
-            d11, d12, d22 = elastic_stiffness(sig, tau, p)
-            n_s, n_t = yield_normal_on_locus(sig, sg, p)
+            d11, d12, d22 = self._stiff(sig, tau)
+            n_s, n_t = self._normal(sig, sg)
             m_s = p.delta * (sig / p.K - _f0(e, p))
             nDx = n_s * (d11 * v + d12 * gd) + n_t * (d12 * v + d22 * gd)
             nDm = n_s * (d11 * m_s + d12 * sg) + n_t * (d12 * m_s + d22 * sg)
             return nDx / nDm
         if mode.regime == CR:
             As, Bs, At, Bt = self.qs_coefficients(mode, sig, tau, e, gd)
-            c11, c12, c22 = elastic_compliance(sig, tau, p)
+            c11, c12, c22 = self._compl(sig, tau)
             return (gd - (c12 * (As * v + Bs) + c22 * (At * v + Bt))) * sg
         return 0.0
 
@@ -274,6 +278,7 @@ class System:
         energy = self.energy
         energy_rates = self.energy_rates
         i_W = ix.get("W")
+        strength = self._strength
 
         def res_fn(t, y, yp, res):
             gd = rate.value(t)
@@ -303,7 +308,7 @@ class System:
                 else:
                     # on the locus, D^e is evaluated at tau_q = sign tau_y(sigma_q), so that the
                     # unknown tau_q enters only its own (linear) constraint
-                    As, Bs, At, Bt = qsc(mode, sig, sg * yield_strength(sig, p) if plastic else tau,
+                    As, Bs, At, Bt = qsc(mode, sig, sg * strength(sig) if plastic else tau,
                                          e, gd)
                     dsig = As * v + Bs
                     if not cp:
@@ -316,7 +321,7 @@ class System:
                     else:
                         res[i_sq] = y[i_sq]
                     if plastic:
-                        res[i_tq] = sg * tau - yield_strength(sig, p)
+                        res[i_tq] = sg * tau - strength(sig)
                     else:
                         res[i_tq] = yp[i_tq] - (At * v + Bt)
             if coll:
@@ -419,10 +424,10 @@ class System:
         if self.qs and mode.regime != COLL and sig > 0:
             # the mode's own stress rates: y' of the algebraic tau_q (and of sigma_q in the
             # critical regime) is not error-controlled, so it is not used here
-            tl = mode.sign * yield_strength(sig, p) if mode.regime in (VEP, CR) else tau
+            tl = mode.sign * self._strength(sig) if mode.regime in (VEP, CR) else tau
             As, Bs, At, Bt = self.qs_coefficients(mode, sig, tl, e, gd)
             dsq, dtq = As * v + Bs, At * v + Bt
-            c11, c12, c22 = elastic_compliance(sig, tau, p)
+            c11, c12, c22 = self._compl(sig, tau)
             dq = sig * (v - (c11 * dsq + c12 * dtq)) + tau * (gd - (c12 * dsq + c22 * dtq))
         return float(w), float(dq), float(dc), float(ek)
 
@@ -451,43 +456,72 @@ class System:
                       EventSpec("sigma_c_positive", +1))
         return ev
 
-    def event_values(self, mode: Mode, t, y, yp, names):
-        """Values of the named event functions (a root is a sign change)."""
+    def event_term(self, mode: Mode, name: str):
+        """The event function ``name`` of ``mode`` as g(y, sigma_q, tau_q, e, v_dot,
+        gamma_dot) (a root is a sign change); the common arguments are computed once per
+        evaluation by ``event_evaluator``."""
         p = self.p
-        gd = self.rate.value(t)
-        e = self.void_ratio(y)
-        sig, tau = self.stresses(t, y)
-        v = self.v_dot(y, yp)
-        scale = self.sigma_scale
-        out = []
-        for nm in names:
-            if nm == "yield":
-                out.append(yield_function(sig, tau, p) / scale)
-            elif nm == "unloading":
-                out.append(self.plastic_multiplier(mode, sig, tau, e, v, gd))
-            elif nm == "critical_state_below":  # G1 rising into the band from the dense side
-                out.append((sig - p.K * _f0(e, p)) / scale + self.critical_band)
-            elif nm == "critical_state_above":  # G1 falling into the band from the loose side
-                out.append((sig - p.K * _f0(e, p)) / scale - self.critical_band)
-            elif nm == "origin":
-                out.append(sig / scale - self.origin_band)
-            elif nm == "force_chains_vanish":  # sigma_q -> 0 on the critical state line
-                out.append(sig / scale - self.origin_band)
-            elif nm == "force_chains_form":
-                out.append(e - p.e_c)
-            elif nm == "dense_gas_compacts":  # a gas denser than e_c stops dilating
-                # (v_dot -> 0- towards a gas-only steady state below e_c is reached only
-                # asymptotically: the threshold is crossed in finite time)
-                out.append(v + DENSE_GAS_EPS * abs(gd) if e < p.e_c else -1.0)
-            elif nm == "shear_rigidity_limit":  # e -> e_s, where g0 and Table I diverge
-                out.append(e - p.e_s - E_S_MARGIN)
-            elif nm == "dilute_limit":  # f4 (normal collisional viscosity) -> 0
-                out.append(self.coeffs(e).f4 - DILUTE_F4)
-            elif nm in ("sigma_c_zero", "sigma_c_positive"):
-                out.append(self.bracket(e, y[self.idx["s"]], v, self.coeffs(e)))
-            else:  # pragma: no cover
-                raise KeyError(nm)
-        return out
+        scale, band, oband = self.sigma_scale, self.critical_band, self.origin_band
+        K, e_c, e_s = p.K, p.e_c, p.e_s
+        rho, d = p.rho_p, p.d
+        coeffs, yf, pm = self.coeffs, self._yf, self.plastic_multiplier
+        i_s = self.idx.get("s")
+        if name == "yield":
+            return lambda y, sig, tau, e, v, gd: yf(sig, tau) / scale
+        if name == "unloading":
+            return lambda y, sig, tau, e, v, gd: pm(mode, sig, tau, e, v, gd)
+        if name == "critical_state_below":  # G1 rising into the band from the dense side
+            return lambda y, sig, tau, e, v, gd: (sig - K * _f0(e, p)) / scale + band
+        if name == "critical_state_above":  # G1 falling into the band from the loose side
+            return lambda y, sig, tau, e, v, gd: (sig - K * _f0(e, p)) / scale - band
+        if name in ("origin", "force_chains_vanish"):  # sigma_q -> 0 (on the critical line)
+            return lambda y, sig, tau, e, v, gd: sig / scale - oband
+        if name == "force_chains_form":
+            return lambda y, sig, tau, e, v, gd: e - e_c
+        if name == "dense_gas_compacts":  # a gas denser than e_c stops dilating
+            # (v_dot -> 0- towards a gas-only steady state below e_c is reached only
+            # asymptotically: the threshold is crossed in finite time)
+            return lambda y, sig, tau, e, v, gd: v + DENSE_GAS_EPS * abs(gd) if e < e_c else -1.0
+        if name == "shear_rigidity_limit":  # e -> e_s, where g0 and Table I diverge
+            return lambda y, sig, tau, e, v, gd: e - e_s - E_S_MARGIN
+        if name == "dilute_limit":  # f4 (normal collisional viscosity) -> 0
+            return lambda y, sig, tau, e, v, gd: coeffs(e).f4 - DILUTE_F4
+        if name in ("sigma_c_zero", "sigma_c_positive"):  # sigma_c / sqrt(T) (``bracket``)
+            def bracket(y, sig, tau, e, v, gd):
+                cf = coeffs(e)
+                return rho * cf.f1 * y[i_s] + rho * d * cf.f4 * v
+            return bracket
+        raise KeyError(name)
+
+    def event_evaluator(self, mode: Mode, names):
+        """g(t, y, yp) -> list of the values of the named event functions of ``mode``."""
+        terms = [self.event_term(mode, nm) for nm in names]
+        p = self.p
+        cp, qs = self.cp, self.qs
+        rate, sigp = self.rate.value, self.sigma_prog.value
+        ix = self.idx
+        i_u, i_sq, i_tq = ix.get("u"), ix.get("sq"), ix.get("tq")
+        e_c, e_fixed = p.e_c, self.e_fixed
+
+        def values(t, y, yp):
+            gd = rate(t)
+            if cp:
+                e = e_c + y[i_u]
+                v = -yp[i_u] / (1.0 + e)
+                sref = sigp(t)
+            else:
+                e, v, sref = e_fixed, 0.0, 0.0
+            if qs:
+                sig, tau = sref + y[i_sq], y[i_tq]
+            else:
+                sig = tau = 0.0
+            return [g(y, sig, tau, e, v, gd) for g in terms]
+
+        return values
+
+    def event_values(self, mode: Mode, t, y, yp, names):
+        """Values of the named event functions at (t, y, y') (a root is a sign change)."""
+        return self.event_evaluator(mode, names)(t, y, yp)
 
     def explain_failure(self, t, y, resolution) -> str | None:
         """A hint for an integrator failure at (t, y) next to a singularity of the model, or
@@ -511,11 +545,10 @@ class System:
 
     def events_function(self, mode: Mode):
         specs = self.events(mode)
-        names = [s.name for s in specs]
-        ev = self.event_values
+        values = self.event_evaluator(mode, [s.name for s in specs])
 
         def eventsfn(t, y, yp, out):
-            out[:] = ev(mode, t, y, yp, names)
+            out[:] = values(t, y, yp)
 
         eventsfn.terminal = [True] * len(specs)
         eventsfn.direction = [s.direction for s in specs]
@@ -547,7 +580,7 @@ class System:
             elif self.cp and not mode.open:
                 y[ix["sq"]] = 0.0
             if reg in (VEP, CR):
-                y[ix["tq"]] = mode.sign * yield_strength(sref + y[ix["sq"]], p)
+                y[ix["tq"]] = mode.sign * self._strength(sref + y[ix["sq"]])
         if not self.cp:
             return y, 0.0
         e = self.void_ratio(y)
@@ -649,7 +682,7 @@ class System:
             a, b = rho * cf.f1, rho * d * cf.f4 * v
             y[ix["s"]] = 2.0 * sref / (b + math.sqrt(b * b + 4.0 * a * sref))
         if self.qs and reg in (VEP, CR):
-            y[ix["tq"]] = mode.sign * yield_strength(sref + y[ix["sq"]], p)
+            y[ix["tq"]] = mode.sign * self._strength(sref + y[ix["sq"]])
         return y, self.rates(mode, t, y, v)
 
     def project(self, mode: Mode, t, y):
@@ -667,7 +700,7 @@ class System:
             # reversing tau_q). The elastic state starts UNLOAD_MARGIN inside the locus instead
             i_tq = self.idx["tq"]
             sig_u, tau_u = self.stresses(t, y)
-            ty = float(yield_strength(sig_u, p)) if sig_u > 0.0 else 0.0
+            ty = self._strength(sig_u) if sig_u > 0.0 else 0.0
             if ty > 0.0 and abs(abs(tau_u) - ty) <= UNLOAD_MARGIN * ty:
                 y[i_tq] = math.copysign(ty * (1.0 - UNLOAD_MARGIN), tau_u)
         if self.qs and mode.regime == VE:
@@ -820,56 +853,66 @@ class System:
 
     # ---------------------------------------------------------------------------------------
     def observe(self, mode_codes, t, Y, YP) -> dict[str, np.ndarray]:
-        """Output quantities at the rows (t, Y, Y') with per-row mode codes (regime, open)."""
+        """Output quantities at the rows (t, Y, Y') with per-row mode codes (regime, open),
+        vectorised over the rows (Table I per row by the solvers' own scalar form, so that the
+        output is the state the solver saw)."""
         p = self.p
         ix = self.idx
+        t = np.asarray(t, dtype=float)
         n = len(t)
-        cols = {k: np.zeros(n) for k in ("gamma", "shear_rate", "e", "T", "sigma", "tau",
-                                         "sigma_q", "tau_q", "sigma_c", "tau_c", "v_dot", "f",
-                                         "G1", "sigma_c_bracket")}
-        for k in range(n):
-            tk, y = t[k], Y[k]
-            reg, open_ = mode_codes[k]
-            gd = self.rate.value(tk)
-            e = self.void_ratio(y)
-            sig, tau = self.stresses(tk, y)
-            v = self.v_dot(y, YP[k])
-            s = y[ix["s"]] if self.coll else 0.0
-            if self.coll:
-                cf = self.coeffs(e)
-                X = self.bracket(e, s, v, cf)
-                sc = s * X if open_ else 0.0
-                tc = p.rho_p * p.d * cf.f2 * s * gd
-            else:
-                X = sc = tc = 0.0
-            cols["gamma"][k] = y[ix["gamma"]]
-            cols["shear_rate"][k] = gd
-            cols["e"][k] = e
-            cols["T"][k] = s * s
-            cols["sigma_q"][k] = sig
-            cols["tau_q"][k] = tau
-            cols["sigma_c"][k] = sc
-            cols["tau_c"][k] = tc
-            cols["sigma"][k] = sig + sc
-            cols["tau"][k] = tau + tc
-            cols["v_dot"][k] = v
-            cols["sigma_c_bracket"][k] = s * X
-            if self.energy:
-                i = ix["W"]
-                if k == 0:
-                    for nm in ("W", "Gamma_q", "Gamma_c", "E_kf", "E_el", "energy_residual"):
-                        cols[nm] = np.zeros(n)
-                    psi0 = elastic_energy(sig, tau, p) if self.qs else 0.0
-                el = (elastic_energy(sig, tau, p) - psi0) if self.qs else 0.0
-                cols["W"][k], cols["Gamma_q"][k], cols["Gamma_c"][k], cols["E_kf"][k] = y[i:i + 4]
-                cols["E_el"][k] = el
-                cols["energy_residual"][k] = y[i] - (y[i + 1] + y[i + 2] + y[i + 3] + el)
-            if self.qs:
-                cols["f"][k] = yield_function(sig, tau, p) if reg != COLL else 0.0
-                cols["G1"][k] = sig / p.K - _f0(e, p)
-            else:
-                cols["f"][k] = np.nan
-                cols["G1"][k] = np.nan
+        Y = np.asarray(Y, dtype=float).reshape(n, self.n)
+        YP = np.asarray(YP, dtype=float).reshape(n, self.n)
+        codes = np.asarray(mode_codes, dtype=float).reshape(n, 2)
+        reg, open_ = codes[:, 0], codes[:, 1] != 0.0
+        value = self.rate.value
+        gd = np.fromiter((value(tk) for tk in t), float, n)
+        zero = np.zeros(n)
+        if self.cp:
+            sv = self.sigma_prog.value
+            sref = np.fromiter((sv(tk) for tk in t), float, n)
+            e = p.e_c + Y[:, ix["u"]]
+            v = -YP[:, ix["u"]] / (1.0 + e)
+        else:
+            sref = zero
+            e = np.full(n, float(self.e_fixed))
+            v = zero
+        if self.qs:
+            sig, tau = sref + Y[:, ix["sq"]], Y[:, ix["tq"]].copy()
+        else:
+            sig, tau = zero, zero
+        if self.coll:
+            s = Y[:, ix["s"]]
+            cfs = [self.coeffs(float(ek)) for ek in e]
+            f1 = np.array([c.f1 for c in cfs]).reshape(n)
+            f2 = np.array([c.f2 for c in cfs]).reshape(n)
+            f4 = np.array([c.f4 for c in cfs]).reshape(n)
+            X = p.rho_p * f1 * s + p.rho_p * p.d * f4 * v
+            sc = np.where(open_, s * X, 0.0)
+            tc = p.rho_p * p.d * f2 * s * gd
+        else:
+            s = X = sc = tc = zero
+        cols = {"gamma": Y[:, ix["gamma"]].copy(), "shear_rate": gd, "e": e, "T": s * s,
+                "sigma": sig + sc, "tau": tau + tc, "sigma_q": sig, "tau_q": tau,
+                "sigma_c": sc, "tau_c": tc, "v_dot": v}
+        if self.qs:
+            with np.errstate(invalid="ignore"):
+                cols["f"] = np.where(reg != COLL, yield_function(sig, tau, p), 0.0)
+            cols["G1"] = sig / p.K - np.where(e < p.e_c, p.a * (p.e_c - e) / ((1.0 + e) * (1.0 + p.e_c)),
+                                              0.0)
+        else:
+            cols["f"] = np.full(n, np.nan)
+            cols["G1"] = np.full(n, np.nan)
+        cols["sigma_c_bracket"] = s * X
+        if self.energy:
+            i = ix["W"]
+            el = zero
+            if self.qs and n:
+                psi = elastic_energy(sig, tau, p)
+                el = psi - psi[0]
+            cols["W"], cols["Gamma_q"] = Y[:, i].copy(), Y[:, i + 1].copy()
+            cols["Gamma_c"], cols["E_kf"] = Y[:, i + 2].copy(), Y[:, i + 3].copy()
+            cols["E_el"] = el
+            cols["energy_residual"] = Y[:, i] - (Y[:, i + 1] + Y[:, i + 2] + Y[:, i + 3] + el)
         return cols
 
 

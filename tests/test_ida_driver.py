@@ -1,0 +1,107 @@
+"""The IDA driver's own bookkeeping: step counts and the first step (vep_ode.ida).
+
+scikit-sundae 1.2 returns no step counter, and a segment is one call of IDA's ``solve`` (so that
+stepping and output interpolation stay inside SUNDIALS): the driver counts steps from the times
+the residual is called at, and gives IDA its own first-step estimate with the distance capped.
+These tests hold both against IDA itself.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from sksundae.ida import IDA
+
+import vep_ode as v
+from vep_ode import ida
+from vep_ode.params import TABLE_II
+from vep_ode.simulate import build_system
+
+SCENE = v.Scene(sigma0=50e3, e0=0.66, final_shear_rate=2000.0, t_end=10.0)
+
+
+def _segment(rtol=1e-6):
+    """The first segment of ICP_st_1 at 2000 1/s: (system, mode, y, yp, IDA options)."""
+    system, y0, mode = build_system(SCENE, TABLE_II)
+    y, yp = system.consistent(mode, 0.0, y0)
+    atol = 0.1 * rtol * system.scales
+    evfn, specs = system.events_function(mode)
+    opts = dict(rtol=rtol, atol=atol, calc_initcond=None, max_num_steps=100000,
+                jacfn=system.jacobian(mode), eventsfn=evfn, num_events=len(specs))
+    return system, mode, y, yp, opts
+
+
+def _steps_one_at_a_time(system, mode, y, yp, opts, t_stop):
+    """IDA stepped with one internal step per call: the reference count."""
+    solver = IDA(system.residual(mode), **opts)
+    solver.init_step(0.0, y, yp)
+    n, t = 0, 0.0
+    while t < t_stop:
+        r = solver.step(t_stop, "onestep", t_stop)
+        assert r.status >= 0
+        n += 1
+        t = float(r.t)
+        if r.status == 2:
+            break
+    return n, t
+
+
+@pytest.mark.parametrize("rtol", [1e-4, 1e-8])
+def test_counted_steps_are_idas_steps(rtol):
+    """The residual-time count equals the number of one-step calls, with output at every step
+    and with output on a grid of 200 times (where the former count also counted IDA's repeat
+    returns of one step after each interpolated output)."""
+    system, mode, y, yp, opts = _segment(rtol)
+    t_stop = 1e-2
+    # one first step for all three (IDA's own estimate depends on the first output time)
+    opts["first_step"] = ida.first_step(system, y, yp, rtol, opts["atol"], 0.0, t_stop)
+    opts_ev = dict(opts, eventsfn=system.events_function(mode)[0])
+    n_ref, t_root = _steps_one_at_a_time(system, mode, y, yp, opts_ev, t_stop)
+    assert 0.0 < t_root < t_stop  # the segment ends at the yield root
+    for tspan in (np.array([0.0, t_stop]), np.linspace(0.0, t_stop, 200)):
+        counter = ida._StepCounter(system.residual(mode), budget=10**6)
+        solver = IDA(counter, **dict(opts, eventsfn=system.events_function(mode)[0]))
+        r = solver.solve(tspan, y, yp)
+        assert r.status == 2 and r.t[-1] == pytest.approx(t_root, rel=1e-9)
+        assert counter.accepted(failed=False) == n_ref
+
+
+def test_step_counter_stops_at_the_budget():
+    system, mode, y, yp, opts = _segment()
+    counter = ida._StepCounter(system.residual(mode), budget=7)
+    solver = IDA(counter, **opts)
+    with pytest.raises(ida._BudgetExhausted):
+        solver.solve(np.array([0.0, 1.0]), y, yp)
+    assert counter.accepted(failed=False) == 7
+
+
+def test_first_step_is_idas_own_estimate():
+    """Below the 10 s cap, IDA given ``ida.first_step`` takes exactly the steps it takes with
+    its own estimate (the same trajectory, bit for bit)."""
+    system, mode, y, yp, opts = _segment()
+    t_stop = 1e-2
+    own = IDA(system.residual(mode), **opts).solve(np.array([0.0, t_stop]), y, yp)
+    h0 = ida.first_step(system, y, yp, opts["rtol"], opts["atol"], 0.0, t_stop)
+    given = IDA(system.residual(mode), **dict(opts, first_step=h0)).solve(
+        np.array([0.0, t_stop]), y, yp)
+    assert len(own.t) == len(given.t) > 10
+    np.testing.assert_array_equal(own.t, given.t)
+    np.testing.assert_array_equal(own.y, given.y)
+
+
+def test_grid_output_and_own_steps_agree():
+    """Output on a grid is IDA's interpolant at those times: it agrees with the run that
+    outputs every step, to the tolerance, and both count the same steps on a scene whose
+    regime changes are found the same way."""
+    grid = np.linspace(0.0, SCENE.t_end, 301)
+    on_grid = v.simulate(SCENE, t_eval=grid)
+    own = v.simulate(SCENE)
+    assert on_grid.regime_sequence == own.regime_sequence
+    f = own.frame
+    for col in ("e", "T", "tau"):
+        interp = np.interp(grid, f.t, f[col])
+        scale = np.ptp(f[col])
+        # linear interpolation of the step output is itself O(h^2): a loose bound, but a wrong
+        # row (a stale or misplaced state) is O(1)
+        assert np.max(np.abs(on_grid.frame[col] - interp)) < 2e-2 * scale
+    assert abs(on_grid.stats["steps"] - own.stats["steps"]) <= 0.05 * own.stats["steps"]
