@@ -67,12 +67,15 @@ def test_counted_steps_are_idas_steps(rtol):
 
 
 def test_step_counter_stops_at_the_budget():
+    """Past the budget the residual turns NaN: IDA gives up, and its output ends at the last
+    accepted step."""
     system, mode, y, yp, opts = _segment()
     counter = ida._StepCounter(system.residual(mode), budget=7)
-    solver = IDA(counter, **opts)
-    with pytest.raises(ida._BudgetExhausted):
-        solver.solve(np.array([0.0, 1.0]), y, yp)
-    assert counter.accepted(failed=False) == 7
+    r = IDA(counter, **opts).solve(np.array([0.0, 1.0]), y, yp)
+    assert r.status < 0 and counter.exhausted
+    assert counter.accepted(failed=True) == 7
+    assert len(r.t) == 1 + 7 + 1  # the start, 7 steps, the state IDA failed at (t_7 again)
+    assert r.t[-1] == r.t[-2] == counter.t_last
 
 
 def test_first_step_is_idas_own_estimate():

@@ -62,13 +62,9 @@ def segment_setup(system, rtol, atol, stops, t0, t_end):
     return atol_vec, bounds
 
 
-class _BudgetExhausted(Exception):
-    """Raised from inside the residual when the run's step budget is used up."""
-
-
 class _StepCounter:
     """The residual handed to IDA, counting IDA's internal steps from the times it is called
-    at (scikit-sundae 1.2 returns no step counter).
+    at (scikit-sundae 1.2 returns no step counter), and enforcing the run's step budget.
 
     Every residual call of one step attempt is at the attempt's new time t_n + h (Newton
     iterations, and a retry with a fresh Jacobian, keep t); a new attempt starts at a new
@@ -76,9 +72,14 @@ class _StepCounter:
     smaller step, i.e. at an earlier time than the failed one; an accepted step is followed by
     one at a later time. So accepted steps = attempts - (times the call time went backwards),
     the last attempt of a solve being accepted unless the solve failed.
-    ``tests/test_ida_driver.py`` checks the count against IDA stepped one step at a time."""
+    ``tests/test_ida_driver.py`` checks the count against IDA stepped one step at a time.
 
-    __slots__ = ("res", "attempts", "backs", "t_last", "budget", "y_last")
+    When a new step would exceed ``budget`` accepted steps, every further call returns NaN
+    residuals: IDA cuts its step until it gives up (a recoverable failure, scikit-sundae
+    sharp edge 4) and ``solve`` returns the output up to the last accepted step, with
+    ``exhausted`` set."""
+
+    __slots__ = ("res", "attempts", "backs", "t_last", "budget", "exhausted", "y_trial")
 
     def __init__(self, res, budget):
         self.res = res
@@ -86,22 +87,29 @@ class _StepCounter:
         self.backs = 0
         self.t_last = -math.inf
         self.budget = budget
-        self.y_last = None
+        self.exhausted = False
+        self.y_trial = None
 
     def __call__(self, t, y, yp, rr):
+        if self.exhausted:
+            rr[:] = math.nan
+            return
         if t != self.t_last:
             if t < self.t_last:
                 self.backs += 1
             elif self.attempts - self.backs >= self.budget:
-                # a new step after `budget` accepted ones: the budget is used up
-                self.y_last = np.array(y)
-                raise _BudgetExhausted(self.t_last)
+                self.exhausted = True
+                self.y_trial = np.array(y)
+                rr[:] = math.nan
+                return
             self.attempts += 1
             self.t_last = t
         self.res(t, y, yp, rr)
 
     def accepted(self, failed: bool) -> int:
-        return self.attempts - self.backs - (1 if failed and self.attempts else 0)
+        """Accepted steps, given whether the solve failed (its last attempt then was not)."""
+        last_failed = failed and not self.exhausted and self.attempts > 0
+        return self.attempts - self.backs - (1 if last_failed else 0)
 
 
 def first_step(system, y, yp, rtol, atol_seg, t, t_stop) -> float:
@@ -186,37 +194,16 @@ def integrate(system, y0, mode, t0: float, t_end: float, *, t_eval=None, stops=(
         else:
             k_end = int(np.searchsorted(t_out, t_stop * (1.0 - 1e-15), side="left"))
             tspan = np.concatenate(([t], t_out[k_out:k_end], [t_stop]))
-        try:
-            r = solver.solve(tspan, y, yp)
-        except _BudgetExhausted:
-            sol.steps += counter.accepted(failed=False)
-            sol.complete = False
-            sol.wall_time = time.perf_counter() - wall0
-            tb = counter.t_last
-            raise SolverError(tb, mode.name, _state_dict(system, tb, counter.y_last),
-                              "step budget",
-                              f"max_steps={max_steps} internal steps used up before "
-                              f"t_end={t_end:g} s (at t = {tb:.9g} s): the step size "
-                              "collapsed or the run needs a larger budget", partial=sol) from None
+        r = solver.solve(tspan, y, yp)
         failed = r.status < 0
         sol.steps += counter.accepted(failed)
         sol.nfev += r.nfev
         sol.njev += r.njev
         ts, ys, yps = r.t, r.y, r.yp
-        if failed:
-            sol.complete = False
-            sol.wall_time = time.perf_counter() - wall0
-            tf, yf = float(ts[-1]), ys[-1]
-            # a failure next to a known singularity gets the system's hint; it stays an
-            # integrator failure (IDA's status), not an explained stop
-            hint = system.explain_failure(tf, yf, rtol * np.abs(yf) + atol_seg)
-            msg = r.message if hint is None else f"{r.message} [{hint}]"
-            raise SolverError(tf, mode.name, _state_dict(system, tf, yf), r.status, msg,
-                              partial=sol)
-        tn = float(ts[-1])
         rooted = r.status == 2
-        # output rows: every internal step (t_eval None) or the output times reached
-        for j in range(1, len(ts)):
+        # output rows: every internal step (t_eval None) or the output times reached; the
+        # state at which a solve failed is not a row
+        for j in range(1, len(ts) - (1 if failed else 0)):
             tj = float(ts[j])
             if t_out is None:
                 sol.add(tj, *system.restore(mode, tj, ys[j], yps[j]), mode)
@@ -225,6 +212,25 @@ def integrate(system, y0, mode, t0: float, t_end: float, *, t_eval=None, stops=(
                     break  # (the root row is not an output time)
                 sol.add(t_out[k_out], *system.restore(mode, tj, ys[j], yps[j]), mode)
                 k_out += 1
+        if failed:
+            sol.complete = False
+            sol.wall_time = time.perf_counter() - wall0
+            if counter.exhausted:
+                tb = counter.t_last
+                raise SolverError(tb, mode.name, _state_dict(system, tb, counter.y_trial),
+                                  "step budget",
+                                  f"max_steps={max_steps} internal steps used up before "
+                                  f"t_end={t_end:g} s (at t = {tb:.9g} s; IDA's message above, "
+                                  "if any, is the budget's stop): the step size collapsed or "
+                                  "the run needs a larger budget", partial=sol)
+            tf, yf = float(ts[-1]), ys[-1]
+            # a failure next to a known singularity gets the system's hint; it stays an
+            # integrator failure (IDA's status), not an explained stop
+            hint = system.explain_failure(tf, yf, rtol * np.abs(yf) + atol_seg)
+            msg = r.message if hint is None else f"{r.message} [{hint}]"
+            raise SolverError(tf, mode.name, _state_dict(system, tf, yf), r.status, msg,
+                              partial=sol)
+        tn = float(ts[-1])
         t, y, yp_hint = tn, np.array(ys[-1]), np.array(yps[-1])
         if rooted:
             info = r.i_events[-1]
