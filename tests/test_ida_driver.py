@@ -108,3 +108,73 @@ def test_grid_output_and_own_steps_agree():
         # row (a stale or misplaced state) is O(1)
         assert np.max(np.abs(on_grid.frame[col] - interp)) < 2e-2 * scale
     assert abs(on_grid.stats["steps"] - own.stats["steps"]) <= 0.05 * own.stats["steps"]
+
+
+def _recorded_restore_inputs(monkeypatch, scene, t_eval=None):
+    """The (system, mode, T, Y, YP) of every ``restore_rows`` call of a run."""
+    from vep_ode.system import System
+
+    calls = []
+    orig = System.restore_rows
+
+    def spy(self, mode, T, Y, YP):
+        calls.append((self, mode, np.array(T), np.array(Y), np.array(YP)))
+        return orig(self, mode, T, Y, YP)
+
+    monkeypatch.setattr(System, "restore_rows", spy)
+    v.simulate(scene, t_eval=t_eval)
+    monkeypatch.undo()
+    return calls
+
+
+@pytest.mark.parametrize("name", ["ICP_st_1-2000", "ICV_st_2", "ICP_ss_7-unloading"])
+def test_restore_rows_is_restore_row_by_row(monkeypatch, name):
+    """The vectorised restore of output rows equals ``System.restore`` row by row (unknowns and
+    v_dot, the part of y' the output uses), on IDA's own output rows and on rows perturbed so
+    that the open bracket would carry tension or sigma_q falls below the origin band (the
+    special moves)."""
+    from vep_ode.crosscheck import SCENES
+
+    sc = SCENES[name].replace(t_end=2.0)
+    calls = _recorded_restore_inputs(monkeypatch, sc, np.linspace(0.0, 2.0, 101))
+    calls += _recorded_restore_inputs(monkeypatch, sc)
+    rng = np.random.default_rng(7)
+    checked = special = 0
+    for system, mode, T, Y, YP in calls:
+        variants = [(Y, YP)]
+        if system.cp:
+            iu, i_s = system.idx["u"], system.idx["s"]
+            YPp = YP.copy()
+            YPp[:, iu] *= rng.choice([-30.0, -1.0, 1.0, 30.0], size=len(T))
+            variants.append((Y, YPp))
+            if mode.open and mode.regime in (0, 1):
+                # v_dot that puts the open bracket in tension (k > 1), or sigma_q below the
+                # origin band (sigma_c above sigma)
+                P = system.p
+                for k in (0.5, 2.0, "floor"):
+                    YPk = YP.copy()
+                    for j in range(len(T)):
+                        e, sj = system.void_ratio(Y[j]), Y[j, i_s]
+                        cf = system.coeffs(e)
+                        if k == "floor":
+                            vj = 1.01 * (system.sigma_prog.value(T[j]) / sj) / (P.rho_p * P.d * cf.f4)
+                        else:
+                            vj = -k * cf.f1 * sj / (P.d * cf.f4)
+                        YPk[j, iu] = -(1.0 + e) * vj
+                    variants.append((Y, YPk))
+        for Yv, YPv in variants:
+            Yr, YPr = system.restore_rows(mode, T, Yv, YPv)
+            if system.cp and mode.open and mode.regime in (0, 1):
+                # rows that take a special move: their v_dot is not the integrator's
+                v_in = -YPv[:, system.idx["u"]] / (1.0 + system.void_ratio(Yv.T))
+                special += int(np.sum(np.abs(-YPr[:, system.idx["u"]] / (1.0 + system.void_ratio(Yr.T))
+                                             - v_in) > 1e-9 * np.abs(v_in)))
+            for k in range(len(T)):
+                y1, yp1 = system.restore(mode, T[k], Yv[k], YPv[k])
+                assert np.all(np.abs(Yr[k] - y1) <= 1e-12 * (np.abs(y1) + system.scales))
+                v1, v2 = system.v_dot(y1, yp1), system.v_dot(Yr[k], YPr[k])
+                assert v2 == pytest.approx(v1, rel=1e-10, abs=1e-300)
+                checked += 1
+    assert checked > 200
+    if SCENES[name].control == "constant_pressure" and name != "ICP_ss_7-unloading":
+        assert special > 0  # the special moves were exercised

@@ -44,6 +44,13 @@ class RawSolution:
         self.yp.append(np.array(yp, dtype=float))
         self.modes.append(mode)
 
+    def extend(self, ts, Y, YP, mode):
+        """Rows (ts[k], Y[k], YP[k]) of one mode (Y, YP: new arrays, kept as row views)."""
+        self.t.extend(float(x) for x in ts)
+        self.y.extend(Y)
+        self.yp.extend(YP)
+        self.modes.extend([mode] * len(ts))
+
 
 def _state_dict(system, t, y):
     d = {nm: float(y[i]) for nm, i in system.idx.items()}
@@ -202,16 +209,22 @@ def integrate(system, y0, mode, t0: float, t_end: float, *, t_eval=None, stops=(
         ts, ys, yps = r.t, r.y, r.yp
         rooted = r.status == 2
         # output rows: every internal step (t_eval None) or the output times reached; the
-        # state at which a solve failed is not a row
-        for j in range(1, len(ts) - (1 if failed else 0)):
-            tj = float(ts[j])
-            if t_out is None:
-                sol.add(tj, *system.restore(mode, tj, ys[j], yps[j]), mode)
-            elif k_out < len(t_out) and t_out[k_out] <= tj:
-                if j == len(ts) - 1 and rooted and t_out[k_out] < tj:
-                    break  # (the root row is not an output time)
-                sol.add(t_out[k_out], *system.restore(mode, tj, ys[j], yps[j]), mode)
-                k_out += 1
+        # state at which a solve failed is not a row, nor a root that is not an output time
+        j_end = len(ts) - (1 if failed else 0)
+        if t_out is None:
+            rows = np.arange(1, j_end)
+            t_rows = ts[rows]
+        else:
+            rows = []
+            for j in range(1, j_end):
+                if k_out + len(rows) < len(t_out) and t_out[k_out + len(rows)] <= ts[j]:
+                    if j == len(ts) - 1 and rooted and t_out[k_out + len(rows)] < ts[j]:
+                        break
+                    rows.append(j)
+            t_rows = t_out[k_out:k_out + len(rows)]
+            k_out += len(rows)
+        if len(rows):
+            sol.extend(t_rows, *system.restore_rows(mode, ts[rows], ys[rows], yps[rows]), mode)
         if failed:
             sol.complete = False
             sol.wall_time = time.perf_counter() - wall0

@@ -685,6 +685,86 @@ class System:
             y[ix["tq"]] = mode.sign * self._strength(sref + y[ix["sq"]])
         return y, self.rates(mode, t, y, v)
 
+    def restore_rows(self, mode: Mode, T, Y, YP):
+        """``restore`` of many output rows of one mode at once: (Y, YP) with the algebraic
+        unknowns on the mode's constraints and the stress balance restored, vectorised over the
+        rows. YP is the integrator's derivative with e' set from the restored v_dot, the only
+        part of an output row's derivative that the output uses (``observe``); rows that need
+        one of ``restore``'s special moves (an open bracket in tension, sigma_q below the
+        origin band) are restored by ``restore`` itself. Equal to ``restore`` row by row to
+        round-off (tests/test_ida_driver.py)."""
+        T = np.asarray(T, dtype=float)
+        n = len(T)
+        Y_in = np.asarray(Y, dtype=float).reshape(n, self.n)
+        YP_in = np.asarray(YP, dtype=float).reshape(n, self.n)
+        Y, YP = Y_in.copy(), YP_in.copy()
+        if n == 0:
+            return Y, YP
+        p = self.p
+        ix = self.idx
+        reg = mode.regime
+        cp, qs, coll = self.cp, self.qs, self.coll
+        rho, d = p.rho_p, p.d
+        sref = (np.fromiter((self.sigma_prog.value(tk) for tk in T), float, n) if cp
+                else np.zeros(n))
+        strength = self._strength
+        # the algebraic unknowns on their constraints (solve_algebraic)
+        if qs:
+            i_sq, i_tq = ix["sq"], ix["tq"]
+            if reg == COLL:
+                Y[:, i_sq] = -sref
+                Y[:, i_tq] = 0.0
+            elif cp and reg == CR and not mode.open:
+                Y[:, i_sq] = 0.0
+                q = sref * (1 + p.e_c) / (p.K * p.a)
+                Y[:, ix["u"]] = -q * (1 + p.e_c) / (1 + q)
+            elif cp and not mode.open:
+                Y[:, i_sq] = 0.0
+        if not (cp and mode.open):
+            # v_dot from the mode's own equations (closed bracket or constant volume): row by
+            # row, as ``consistent`` (rare rows under constant pressure; v_dot = 0 otherwise)
+            if cp:
+                for k in range(n):
+                    Y[k], YP[k] = self.consistent(mode, T[k], Y_in[k])
+                return Y, YP
+            if qs and reg in (VEP, CR):
+                Y[:, i_tq] = mode.sign * np.fromiter((strength(x) for x in Y[:, i_sq]), float, n)
+            return Y, YP
+        i_u = ix["u"]
+        e = p.e_c + Y[:, i_u]
+        v = -YP[:, i_u] / (1.0 + e)
+        s = Y[:, ix["s"]] if coll else np.zeros(n)
+        special = np.zeros(n, dtype=bool)
+        if qs and reg in (VE, VEP):
+            cf = kt.collisional_coefficients(e, p)
+            X1, X2 = rho * cf.f1 * s, rho * d * cf.f4 * v
+            X = X1 + X2
+            Y[:, i_sq] = -s * X
+            floor = self.origin_band * self.sigma_scale
+            # rows at (or within round-off of) a special move go to ``restore``, so that the
+            # choice is made with the same arithmetic as there
+            special = (s > 0.0) & ((X <= 1e-9 * (np.abs(X1) + np.abs(X2)))
+                                   | (sref + Y[:, i_sq] < floor * (1.0 + 1e-9)))
+        elif qs and reg == CR:
+            K, Ka = p.K, p.K * p.a
+            for _ in range(4):  # Newton on e: K f0(e) + sigma_c(e, T, v) = sigma
+                e = p.e_c + Y[:, i_u]
+                cf = kt.collisional_coefficients(e, p)
+                r = K * _f0_lin(e, p) + s * (rho * cf.f1 * s + rho * d * cf.f4 * v) - sref
+                Y[:, i_u] -= r / (-Ka / (1.0 + e) ** 2)
+            Y[:, i_sq] = K * _f0_lin(p.e_c + Y[:, i_u], p) - sref
+        else:  # collisional: rho f1 s^2 + rho d f4 v s = sigma, for s > 0
+            cf = kt.collisional_coefficients(e, p)
+            a, b = rho * cf.f1, rho * d * cf.f4 * v
+            Y[:, ix["s"]] = 2.0 * sref / (b + np.sqrt(b * b + 4.0 * a * sref))
+        if qs and reg in (VEP, CR):
+            Y[:, i_tq] = mode.sign * np.fromiter(
+                (strength(x) for x in sref + Y[:, i_sq]), float, n)
+        YP[:, i_u] = -(1.0 + p.e_c + Y[:, i_u]) * v
+        for k in np.flatnonzero(special):
+            Y[k], YP[k] = self.restore(mode, T[k], Y_in[k], YP_in[k])
+        return Y, YP
+
     def project(self, mode: Mode, t, y):
         """Put y exactly on the constraints of the mode being entered (f = 0, G1 = 0,
         sigma_q = tau_q = 0, sigma_c = 0): drift at events is removed, not carried."""
@@ -854,8 +934,7 @@ class System:
     # ---------------------------------------------------------------------------------------
     def observe(self, mode_codes, t, Y, YP) -> dict[str, np.ndarray]:
         """Output quantities at the rows (t, Y, Y') with per-row mode codes (regime, open),
-        vectorised over the rows (Table I per row by the solvers' own scalar form, so that the
-        output is the state the solver saw)."""
+        vectorised over the rows."""
         p = self.p
         ix = self.idx
         t = np.asarray(t, dtype=float)
@@ -882,10 +961,8 @@ class System:
             sig, tau = zero, zero
         if self.coll:
             s = Y[:, ix["s"]]
-            cfs = [self.coeffs(float(ek)) for ek in e]
-            f1 = np.array([c.f1 for c in cfs]).reshape(n)
-            f2 = np.array([c.f2 for c in cfs]).reshape(n)
-            f4 = np.array([c.f4 for c in cfs]).reshape(n)
+            cf = kt.collisional_coefficients(e, p)
+            f1, f2, f4 = (np.broadcast_to(np.asarray(c, dtype=float), (n,)) for c in (cf.f1, cf.f2, cf.f4))
             X = p.rho_p * f1 * s + p.rho_p * p.d * f4 * v
             sc = np.where(open_, s * X, 0.0)
             tc = p.rho_p * p.d * f2 * s * gd
