@@ -63,3 +63,15 @@ def test_elastic_volumetric_strain_is_dE_dsigma_from_the_origin():
     assert elastic_volumetric_strain(0.0, 0.0, p) == 0.0
     arr = elastic_volumetric_strain(np.array([0.0, 1.0]), np.array([0.0, 0.0]), p)
     assert arr[0] == 0.0 and arr[1] > 0.0
+
+
+@given(sig=st.floats(1e-6, 1e8), ratio=st.floats(-2.0, 2.0))
+def test_scalar_stiffness_equals_the_array_functions(sig, ratio):
+    """The solvers' scalar D^e and C^e (``scalar_stiffness``) are the array functions, bit for
+    bit."""
+    from vep_ode.elasticity import elastic_compliance, scalar_stiffness
+
+    stiffness, compliance = scalar_stiffness(P)
+    tau = ratio * sig
+    assert stiffness(sig, tau) == tuple(float(x) for x in elastic_stiffness(sig, tau, P))
+    assert compliance(sig, tau) == tuple(float(x) for x in elastic_compliance(sig, tau, P))

@@ -63,7 +63,7 @@ def test_counted_steps_are_idas_steps(rtol):
         solver = IDA(counter, **dict(opts, eventsfn=system.events_function(mode)[0]))
         r = solver.solve(tspan, y, yp)
         assert r.status == 2 and r.t[-1] == pytest.approx(t_root, rel=1e-9)
-        assert counter.accepted(failed=False) == n_ref
+        assert counter.accepted(r.status) == n_ref
 
 
 def test_step_counter_stops_at_the_budget():
@@ -73,9 +73,47 @@ def test_step_counter_stops_at_the_budget():
     counter = ida._StepCounter(system.residual(mode), budget=7)
     r = IDA(counter, **opts).solve(np.array([0.0, 1.0]), y, yp)
     assert r.status < 0 and counter.exhausted
-    assert counter.accepted(failed=True) == 7
+    assert counter.accepted(r.status) == 7
     assert len(r.t) == 1 + 7 + 1  # the start, 7 steps, the state IDA failed at (t_7 again)
     assert r.t[-1] == r.t[-2] == counter.t_last
+
+
+def test_step_budget_used_up_at_a_segment_end():
+    """A budget that ends exactly with a segment stops at that segment's end (its time and
+    state), with the rows so far."""
+    sc = SCENE.replace(t_end=2.0)
+    full = v.simulate(sc)
+    n_first = int(np.searchsorted(full.frame.t, full.events.t.iloc[0]))  # rows of segment 1
+    with pytest.raises(v.SolverError) as info:
+        v.simulate(sc, max_steps=n_first)
+    err = info.value
+    assert err.status == "step budget"
+    assert err.t == pytest.approx(full.events.t.iloc[0], rel=1e-12)
+    assert err.partial.frame.t.iloc[-1] == pytest.approx(err.t, rel=1e-12)
+
+
+def test_idas_own_step_cap_is_above_the_budget(monkeypatch):
+    """With output times IDA's max_num_steps caps the steps between two of them: it is set
+    above the run's remaining budget, so that the budget (not IDA's cap, status -1) stops a
+    run, whatever max_steps is."""
+    caps = []
+    orig = ida.IDA
+
+    def spy(resfn, **opts):
+        caps.append((resfn.budget, opts["max_num_steps"]))
+        return orig(resfn, **opts)
+
+    monkeypatch.setattr(ida, "IDA", spy)
+    v.simulate(SCENE.replace(t_end=2.0), t_eval=[0.0, 1.3, 2.0], max_steps=10**7)
+    assert len(caps) > 1 and all(cap > budget for budget, cap in caps)
+
+
+def test_first_step_distance_is_capped_at_10_s():
+    """From a state at rest the first step is 1e-3 of 10 s, not of a 1e5 s segment."""
+    system, mode, y, yp, opts = _segment()
+    rest = np.zeros_like(yp)
+    assert ida.first_step(system, y, rest, 1e-6, opts["atol"], 0.0, 1e5) == pytest.approx(1e-2)
+    assert ida.first_step(system, y, rest, 1e-6, opts["atol"], 0.0, 4.0) == pytest.approx(4e-3)
 
 
 def test_first_step_is_idas_own_estimate():

@@ -411,16 +411,23 @@ def test_near_the_origin_of_the_locus():
 
 # -- end to end: IDA with the analytic Jacobian -------------------------------------------------
 @pytest.mark.parametrize("name", list(SCENES))
-def test_ida_with_the_analytic_jacobian_gives_the_same_solution(name):
+def test_ida_with_the_analytic_jacobian_gives_the_same_solution(monkeypatch, name):
     """Same regime changes and the same solution to the integration tolerance as with the
     domain-safe difference-quotient Jacobian, on the four scenes of the cross-check (every
     regime and transition)."""
     te = QUICK[name][0]
     sc = SCENES[name].replace(t_end=te)
     grid = np.linspace(0.0, te, 201)
+    import vep_ode.jacobian as vj
+
+    built = []
+    orig = vj.analytic_jacobian
+    monkeypatch.setattr(vj, "analytic_jacobian",
+                        lambda system, mode: built.append(mode) or orig(system, mode))
     ref = v.simulate(sc, rtol=1e-6, t_eval=grid, jacobian="dq")
+    assert not built  # the reference really is the difference quotient
     res = v.simulate(sc, rtol=1e-6, t_eval=grid, jacobian="analytic")
-    assert res.stats["jacobian_evaluations"] > 0 and res.complete
+    assert built and res.stats["jacobian_evaluations"] > 0 and res.complete
     assert compare_events(res, ref)["same_sequence"]
     err = scaled_errors(res, ref, sc)
     assert max(err.values()) < 1e-4, err

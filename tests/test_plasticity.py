@@ -96,3 +96,18 @@ def test_dilatancy_signs():
     assert pl.flow_direction(50e3, 1.0, 0.72, P)[0] > 0
     e = pl.critical_state_void_ratio(50e3, P)
     assert abs(pl.flow_direction(50e3, 1.0, e, P)[0]) < 1e-15
+
+
+_SIG = st.one_of(st.floats(-1e3, 1e7, allow_nan=False),
+                 st.sampled_from([0.0, -0.0, 1e-300, P.sigma_q0, np.nextafter(P.sigma_q0, 0.0),
+                                  np.nextafter(P.sigma_q0, 1e9), PBIG.sigma_q0]))
+
+
+@pytest.mark.parametrize("params", [P, PBIG], ids=["table-II", "sigma_q0=5e3"])
+@given(sig=_SIG, tau=st.floats(-1e7, 1e7, allow_nan=False), sign=st.sampled_from([1.0, -1.0]))
+def test_scalar_locus_equals_the_array_functions(params, sig, tau, sign):
+    """The solvers' scalar forms (``scalar_locus``) are the array functions, bit for bit."""
+    strength, normal, f = pl.scalar_locus(params)
+    assert strength(sig) == float(pl.yield_strength(sig, params))
+    assert normal(sig, sign) == tuple(float(x) for x in pl.yield_normal_on_locus(sig, sign, params))
+    assert f(sig, tau) == float(pl.yield_function(sig, tau, params))

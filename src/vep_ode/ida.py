@@ -86,7 +86,7 @@ class _StepCounter:
     sharp edge 4) and ``solve`` returns the output up to the last accepted step, with
     ``exhausted`` set."""
 
-    __slots__ = ("res", "attempts", "backs", "t_last", "budget", "exhausted", "y_trial")
+    __slots__ = ("res", "attempts", "backs", "t_last", "budget", "exhausted")
 
     def __init__(self, res, budget):
         self.res = res
@@ -95,7 +95,6 @@ class _StepCounter:
         self.t_last = -math.inf
         self.budget = budget
         self.exhausted = False
-        self.y_trial = None
 
     def __call__(self, t, y, yp, rr):
         if self.exhausted:
@@ -106,17 +105,30 @@ class _StepCounter:
                 self.backs += 1
             elif self.attempts - self.backs >= self.budget:
                 self.exhausted = True
-                self.y_trial = np.array(y)
                 rr[:] = math.nan
                 return
             self.attempts += 1
             self.t_last = t
         self.res(t, y, yp, rr)
 
-    def accepted(self, failed: bool) -> int:
-        """Accepted steps, given whether the solve failed (its last attempt then was not)."""
-        last_failed = failed and not self.exhausted and self.attempts > 0
+    def accepted(self, status: int) -> int:
+        """Accepted steps, given the solve's status: after a step failure (error test,
+        corrector, linear solver, residual) its last attempt was not accepted; after any other
+        outcome (success, root, stop time, too much work, ...) it was."""
+        last_failed = (status in _STEP_FAILURES and not self.exhausted and self.attempts > 0)
         return self.attempts - self.backs - (1 if last_failed else 0)
+
+
+#: IDA return flags of a failed step attempt (ida.h): ERR_FAIL, CONV_FAIL, LINIT_FAIL,
+#: LSETUP_FAIL, LSOLVE_FAIL, RES_FAIL, REP_RES_ERR, CONSTR_FAIL, FIRST_RES_FAIL,
+#: LINESEARCH_FAIL, NO_RECOVERY, NLS_INIT_FAIL, NLS_SETUP_FAIL, NLS_FAIL
+_STEP_FAILURES = frozenset((-3, -4, -5, -6, -7, -8, -9, -11, -12, -13, -14, -15, -16, -17))
+
+
+def _budget_message(max_steps, t_end, t) -> str:
+    return (f"max_steps={max_steps} internal steps used up at t = {t:.9g} s, before "
+            f"t_end={t_end:g} s (IDA's convergence-failure message, if printed, is this stop): "
+            "the step size collapsed or the run needs a larger budget")
 
 
 def first_step(system, y, yp, rtol, atol_seg, t, t_stop) -> float:
@@ -181,10 +193,18 @@ def integrate(system, y0, mode, t0: float, t_end: float, *, t_eval=None, stops=(
         atol_seg = atol_vec.copy()
         for i in system.error_exempt(mode):
             atol_seg[i] = 1e6 * system.scales[i]
-        counter = _StepCounter(system.residual(mode), max_steps - sol.steps)
+        budget = max_steps - sol.steps
+        if budget <= 0:  # used up exactly at the end of the previous segment
+            sol.complete = False
+            sol.wall_time = time.perf_counter() - wall0
+            raise SolverError(t, mode.name, _state_dict(system, t, y), "step budget",
+                              _budget_message(max_steps, t_end, t), partial=sol)
+        counter = _StepCounter(system.residual(mode), budget)
+        # IDA's own cap (per output interval in NORMAL mode) above the budget: the counter
+        # enforces the budget of the whole run
         opts = dict(rtol=rtol, atol=atol_seg, algebraic_idx=system.algebraic_indices(mode) or None,
                     linsolver=linsolver, max_step=max_step, calc_initcond=None,
-                    max_num_steps=100000,
+                    max_num_steps=budget + 1,
                     first_step=first_step(system, y, yp, rtol, atol_seg, t, t_stop))
         if specs:
             opts.update(eventsfn=evfn, num_events=len(specs))
@@ -203,7 +223,7 @@ def integrate(system, y0, mode, t0: float, t_end: float, *, t_eval=None, stops=(
             tspan = np.concatenate(([t], t_out[k_out:k_end], [t_stop]))
         r = solver.solve(tspan, y, yp)
         failed = r.status < 0
-        sol.steps += counter.accepted(failed)
+        sol.steps += counter.accepted(r.status)
         sol.nfev += r.nfev
         sol.njev += r.njev
         ts, ys, yps = r.t, r.y, r.yp
@@ -229,13 +249,11 @@ def integrate(system, y0, mode, t0: float, t_end: float, *, t_eval=None, stops=(
             sol.complete = False
             sol.wall_time = time.perf_counter() - wall0
             if counter.exhausted:
-                tb = counter.t_last
-                raise SolverError(tb, mode.name, _state_dict(system, tb, counter.y_trial),
-                                  "step budget",
-                                  f"max_steps={max_steps} internal steps used up before "
-                                  f"t_end={t_end:g} s (at t = {tb:.9g} s; IDA's message above, "
-                                  "if any, is the budget's stop): the step size collapsed or "
-                                  "the run needs a larger budget", partial=sol)
+                # IDA's output ends at its last accepted step (the failure it reports is the
+                # NaN residuals of the exhausted budget)
+                tb, yb = float(ts[-1]), ys[-1]
+                raise SolverError(tb, mode.name, _state_dict(system, tb, yb), "step budget",
+                                  _budget_message(max_steps, t_end, tb), partial=sol)
             tf, yf = float(ts[-1]), ys[-1]
             # a failure next to a known singularity gets the system's hint; it stays an
             # integrator failure (IDA's status), not an explained stop
