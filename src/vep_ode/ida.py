@@ -248,13 +248,12 @@ def integrate(system, y0, mode, t0: float, t_end: float, *, t_eval=None, stops=(
         if failed:
             sol.complete = False
             sol.wall_time = time.perf_counter() - wall0
+            tf, yf = float(ts[-1]), ys[-1]
             if counter.exhausted:
                 # IDA's output ends at its last accepted step (the failure it reports is the
                 # NaN residuals of the exhausted budget)
-                tb, yb = float(ts[-1]), ys[-1]
-                raise SolverError(tb, mode.name, _state_dict(system, tb, yb), "step budget",
-                                  _budget_message(max_steps, t_end, tb), partial=sol)
-            tf, yf = float(ts[-1]), ys[-1]
+                raise SolverError(tf, mode.name, _state_dict(system, tf, yf), "step budget",
+                                  _budget_message(max_steps, t_end, tf), partial=sol)
             # a failure next to a known singularity gets the system's hint; it stays an
             # integrator failure (IDA's status), not an explained stop
             hint = system.explain_failure(tf, yf, rtol * np.abs(yf) + atol_seg)

@@ -40,7 +40,7 @@ from .effects import Effects
 from .elasticity import elastic_energy, elastic_volumetric_strain, scalar_stiffness
 from .errors import OutOfDomain
 from .params import Parameters
-from .plasticity import scalar_locus, yield_function
+from .plasticity import G1, scalar_locus, yield_function
 from .programs import Program
 
 __all__ = ["System", "Mode", "REGIMES", "VE", "VEP", "CR", "COLL"]
@@ -463,8 +463,7 @@ class System:
         p = self.p
         scale, band, oband = self.sigma_scale, self.critical_band, self.origin_band
         K, e_c, e_s = p.K, p.e_c, p.e_s
-        rho, d = p.rho_p, p.d
-        coeffs, yf, pm = self.coeffs, self._yf, self.plastic_multiplier
+        coeffs, yf, pm, bracket = self.coeffs, self._yf, self.plastic_multiplier, self.bracket
         i_s = self.idx.get("s")
         if name == "yield":
             return lambda y, sig, tau, e, v, gd: yf(sig, tau) / scale
@@ -486,11 +485,8 @@ class System:
             return lambda y, sig, tau, e, v, gd: e - e_s - E_S_MARGIN
         if name == "dilute_limit":  # f4 (normal collisional viscosity) -> 0
             return lambda y, sig, tau, e, v, gd: coeffs(e).f4 - DILUTE_F4
-        if name in ("sigma_c_zero", "sigma_c_positive"):  # sigma_c / sqrt(T) (``bracket``)
-            def bracket(y, sig, tau, e, v, gd):
-                cf = coeffs(e)
-                return rho * cf.f1 * y[i_s] + rho * d * cf.f4 * v
-            return bracket
+        if name in ("sigma_c_zero", "sigma_c_positive"):  # sigma_c / sqrt(T)
+            return lambda y, sig, tau, e, v, gd: bracket(e, y[i_s], v, coeffs(e))
         raise KeyError(name)
 
     def event_evaluator(self, mode: Mode, names):
@@ -708,25 +704,19 @@ class System:
         sref = (np.fromiter((self.sigma_prog.value(tk) for tk in T), float, n) if cp
                 else np.zeros(n))
         strength = self._strength
-        # the algebraic unknowns on their constraints (solve_algebraic)
+        if cp and not mode.open:
+            # closed bracket: v_dot from the mode's own equations, row by row as
+            # ``consistent`` (rare rows)
+            for k in range(n):
+                Y[k], YP[k] = self.consistent(mode, T[k], Y_in[k])
+            return Y, YP
+        # the algebraic unknowns on their constraints (solve_algebraic; open or constant volume)
         if qs:
             i_sq, i_tq = ix["sq"], ix["tq"]
             if reg == COLL:
                 Y[:, i_sq] = -sref
                 Y[:, i_tq] = 0.0
-            elif cp and reg == CR and not mode.open:
-                Y[:, i_sq] = 0.0
-                q = sref * (1 + p.e_c) / (p.K * p.a)
-                Y[:, ix["u"]] = -q * (1 + p.e_c) / (1 + q)
-            elif cp and not mode.open:
-                Y[:, i_sq] = 0.0
-        if not (cp and mode.open):
-            # v_dot from the mode's own equations (closed bracket or constant volume): row by
-            # row, as ``consistent`` (rare rows under constant pressure; v_dot = 0 otherwise)
-            if cp:
-                for k in range(n):
-                    Y[k], YP[k] = self.consistent(mode, T[k], Y_in[k])
-                return Y, YP
+        if not cp:  # constant volume: v_dot = 0
             if qs and reg in (VEP, CR):
                 Y[:, i_tq] = mode.sign * np.fromiter((strength(x) for x in Y[:, i_sq]), float, n)
             return Y, YP
@@ -974,8 +964,7 @@ class System:
         if self.qs:
             with np.errstate(invalid="ignore"):
                 cols["f"] = np.where(reg != COLL, yield_function(sig, tau, p), 0.0)
-            cols["G1"] = sig / p.K - np.where(e < p.e_c, p.a * (p.e_c - e) / ((1.0 + e) * (1.0 + p.e_c)),
-                                              0.0)
+            cols["G1"] = G1(sig, e, p)
         else:
             cols["f"] = np.full(n, np.nan)
             cols["G1"] = np.full(n, np.nan)
